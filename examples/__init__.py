@@ -1,0 +1,1 @@
+"""Example robot and task files (TOML)."""

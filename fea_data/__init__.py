@@ -1,0 +1,1 @@
+"""Bundled FEA tables of the reference ModTen joint (see README.md here)."""
