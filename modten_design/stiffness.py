@@ -480,8 +480,8 @@ def fit_stiffness_law(joints, kind: str = "quadratic", *, loo: bool = True,
 
     Examples
     --------
-    >>> from modten_design.stiffness import JointFit
-    >>> js = [JointFit(d * 1e-3, (0.5 + 0.1 * d + 0.1 * d * d) * 0.0174533e0, 0, 1, 11,
+    >>> from modten_design.units import NMM_PER_DEG
+    >>> js = [JointFit(d * 1e-3, (0.5 + 0.1 * d + 0.1 * d * d) * NMM_PER_DEG, 0, 1, 11,
     ...                 0, 0, 0, 0.5) for d in (3, 4, 5, 6, 7)]
     >>> law = fit_stiffness_law(js)
     >>> [round(c, 4) for c in law.coefficients]
