@@ -1,0 +1,288 @@
+"""``modten mesh``: printable joint meshes, joint sets and assembly previews.
+
+Subcommands: ``joint`` (one joint to STL/3MF), ``catalog`` (the joints of a catalog file),
+``set`` (the distinct joints of a robot or design file) and ``preview`` (a GLB of a solved
+pose).  Each prints the print report (``--json`` for machines).  Lengths on the command line
+are mm; the library gets metres.  Exit status 0 when every part passes the print check, 1 when
+a part was written but fails it (the report says why), 2 on an error (nothing written).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..units import DEG, MM
+from ._common import RawDefaultsFormatter, atomic_write, check_writable, parse_assignments, \
+    print_json
+
+# option name -> HourglassJoint field (all mm on the command line)
+_GEOMETRY_OPTIONS = {
+    "end": "end_diameter", "length": "length", "bore": "bore_diameter",
+    "tab_height": "tab_height", "tab_root": "tab_root_width", "tab_tip": "tab_tip_width",
+    "tab_depth": "tab_depth", "nozzle": "nozzle_width",
+}
+
+
+def _add_geometry_options(p):
+    g = p.add_argument_group("joint geometry (mm; defaults: the reference joint of "
+                             "modten_design.joint.reference_joint)")
+    g.add_argument("--geometry", metavar="JOINT.toml",
+                   help="a TOML file of HourglassJoint fields in mm (e.g. end_diameter_mm = 12)")
+    g.add_argument("--end", type=float, metavar="MM", help="end diameter")
+    g.add_argument("--length", type=float, metavar="MM", help="body length")
+    g.add_argument("--profile", choices=("arc", "cosine"), help="meridian shape")
+    g.add_argument("--bore", type=float, metavar="MM", help="through-bore diameter")
+    g.add_argument("--tab-height", type=float, metavar="MM", help="dovetail tab height")
+    g.add_argument("--tab-root", type=float, metavar="MM", help="dovetail root width")
+    g.add_argument("--tab-tip", type=float, metavar="MM", help="dovetail tip width")
+    g.add_argument("--tab-depth", type=float, metavar="MM", help="dovetail depth (along y)")
+    g.add_argument("--nozzle", type=float, metavar="MM", help="printer nozzle width")
+
+
+def _add_mesh_options(p):
+    g = p.add_argument_group("meshing and checks")
+    g.add_argument("--chord-tol", type=float, default=0.01, metavar="MM",
+                   help="largest distance of a facet from the true surface")
+    g.add_argument("--no-marking", action="store_true",
+                   help="do not engrave the neck diameter on the tabs")
+    g.add_argument("--orientation", choices=("upright", "side"), default="upright",
+                   help="print orientation for the overhang check")
+    g.add_argument("--bend-limit-deg", type=float, default=30.0, metavar="DEG",
+                   help="bend angle for the neck strain check (30 = the paper's FEA range)")
+    g.add_argument("--material", default="tpu95a",
+                   help="material name (modten_design.material.MATERIALS)")
+
+
+def _read_toml(path: str) -> dict:
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover
+        import tomli as tomllib
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError(f"--geometry file {p} does not exist")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        from ..errors import DataError
+        raise DataError(f"not valid TOML: {exc}", path=p) from None
+
+
+def _geometry_changes(args) -> dict:
+    """HourglassJoint keyword changes (m) from --geometry and the single options."""
+    from ..joint import HourglassJoint
+
+    changes = {}
+    if args.geometry:
+        data = _read_toml(args.geometry)
+        data = data.get("joint", data)
+        data = {k: v for k, v in data.items() if k != "neck_diameter_mm"}
+        base = HourglassJoint.from_mm_dict({**data, "neck_diameter_mm": 1.0})
+        changes.update({k: getattr(base, k) for k in HourglassJoint.__dataclass_fields__
+                        if k != "neck_diameter"})
+    for opt, field in _GEOMETRY_OPTIONS.items():
+        value = getattr(args, opt)
+        if value is not None:
+            if not math.isfinite(value):
+                raise ParameterError(f"--{opt.replace('_', '-')} must be finite, got {value}")
+            changes[field] = value * MM
+    if args.profile:
+        changes["profile"] = args.profile
+    return changes
+
+
+def _material(name: str):
+    from ..material import MATERIALS
+    if name not in MATERIALS:
+        raise ParameterError(f"--material must be one of {sorted(MATERIALS)}, got {name!r}")
+    return MATERIALS[name]
+
+
+def _check_kwargs(args) -> dict:
+    if not math.isfinite(args.bend_limit_deg) or args.bend_limit_deg < 0:
+        raise ParameterError(f"--bend-limit-deg must be >= 0, got {args.bend_limit_deg}")
+    return dict(material=_material(args.material), bend_limit=args.bend_limit_deg * DEG,
+                orientation=args.orientation)
+
+
+def _mesh_kwargs(args) -> dict:
+    if not (math.isfinite(args.chord_tol) and args.chord_tol > 0):
+        raise ParameterError(f"--chord-tol must be > 0 mm, got {args.chord_tol}")
+    return dict(chord_tolerance=args.chord_tol * MM, marking=not args.no_marking)
+
+
+def _output_path(path: str) -> Path:
+    from ..cad import MESH_FORMATS
+    p = Path(path)
+    if p.suffix.lower() not in MESH_FORMATS:
+        raise ParameterError(f"-o must end in one of {MESH_FORMATS}, got {p.name!r}")
+    return p
+
+
+# ---------------------------------------------------------------------------------- joint
+def _run_joint(args) -> int:
+    from ..cad import export_mesh, mesh_joint
+    from ..joint import reference_joint
+    from ..printcheck import check_print
+
+    out = _output_path(args.output)
+    check_writable(out, args.force)
+    joint = reference_joint(args.neck, **_geometry_changes(args))
+    part = mesh_joint(joint, **_mesh_kwargs(args))
+    report = check_print(part, **_check_kwargs(args))
+    export_mesh(part, out, force=args.force)
+    if args.json:
+        print_json({"file": str(out), "joint_mm": joint.to_mm_dict(),
+                    "report": report.to_dict()})
+    else:
+        print(f"wrote {out}")
+        print(report.to_text())
+    return 0 if report.ok else 1
+
+
+# ---------------------------------------------------------------------------------- catalog
+def _run_catalog(args) -> int:
+    from ..cad import export_mesh, load_catalog, mesh_joint
+    from ..printcheck import check_print
+
+    settings, joints = load_catalog(args.catalog)
+    outdir = Path(args.output)
+    fmt = args.format
+    tol = settings.get("chord_tolerance_mm", args.chord_tol)
+    mesh_kw = _mesh_kwargs(args)
+    mesh_kw["chord_tolerance"] = float(tol) * MM
+    if "marking" in settings:
+        mesh_kw["marking"] = bool(settings["marking"]) and not args.no_marking
+    paths = [outdir / f"joint_neck_{j.neck_diameter / MM:.2f}mm.{fmt}" for j in joints]
+    for p in paths:
+        check_writable(p, args.force)
+    rows, ok = [], True
+    for joint, path in zip(joints, paths):
+        part = mesh_joint(joint, **mesh_kw)
+        report = check_print(part, **_check_kwargs(args))
+        export_mesh(part, path, force=args.force)
+        ok &= report.ok
+        rows.append({"file": str(path), "neck_mm": joint.neck_diameter / MM,
+                     "report": report.to_dict()})
+    summary = {"catalog": str(args.catalog), "name": settings.get("name", ""),
+               "joints": rows, "ok": ok}
+    atomic_write(outdir / "catalog_report.json", json.dumps(summary, indent=2, default=float),
+                 force=True)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{'neck mm':>8} {'measured':>9} {'volume %':>9} {'mass g':>7} {'strain':>7} "
+              f"{'ok':>3}  file")
+        for r in rows:
+            rep = r["report"]
+            print(f"{r['neck_mm']:8.2f} {rep['neck_measured_mm']:9.3f} "
+                  f"{100 * rep['volume_error']:+9.3f} {rep['mass_g']:7.2f} "
+                  f"{rep['peak_strain']:7.3f} {'yes' if rep['ok'] else 'NO':>3}  {r['file']}")
+    return 0 if ok else 1
+
+
+# ---------------------------------------------------------------------------------- set
+def _run_set(args) -> int:
+    from ..assembly import write_joint_set
+
+    plate = None
+    if args.plate:
+        from ._common import parse_vector
+        plate = tuple(v * MM for v in parse_vector(args.plate, "--plate", n=2))
+    result = write_joint_set(args.robot, args.output, fmt=args.format, plate=plate,
+                             chord_tolerance=args.chord_tol * MM,
+                             marking=not args.no_marking, force=args.force,
+                             **_check_kwargs(args))
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(result.to_text())
+    return 0 if result.ok else 1
+
+
+# ---------------------------------------------------------------------------------- preview
+def _run_preview(args) -> int:
+    from ..assembly import write_preview
+
+    tensions = parse_assignments(args.tension, "--tension")
+    result = write_preview(args.robot, args.output, tensions=tensions,
+                           gravity=not args.no_gravity, force=args.force,
+                           chord_tolerance=args.chord_tol * MM)
+    if args.json:
+        print_json(result)
+    else:
+        print(f"wrote {result['file']}")
+        for key in ("modules", "joints_meshed", "tip_mm", "max_bend_deg", "converged"):
+            print(f"{key:>14}: {result[key]}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------- parser
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "mesh", help="printable joint meshes (STL/3MF), joint sets, assembly previews (GLB)",
+        description=__doc__, formatter_class=RawDefaultsFormatter,
+        epilog="example:\n  modten mesh joint --neck 4.5 -o joint.stl\n"
+               "  modten mesh set examples/modten10.toml -o joints/\n"
+               "  modten mesh preview examples/modten10.toml --tension T1=4 -o pose.glb")
+    sub = p.add_subparsers(dest="mesh_command", metavar="WHAT")
+
+    j = sub.add_parser("joint", help="one joint to STL or 3MF, with its print report",
+                       formatter_class=RawDefaultsFormatter,
+                       epilog="example:\n  modten mesh joint --neck 4.5 --bore 1.5 -o joint.3mf "
+                              "--json")
+    j.add_argument("--neck", type=float, required=True, metavar="MM", help="neck diameter")
+    _add_geometry_options(j)
+    _add_mesh_options(j)
+    j.add_argument("-o", "--output", required=True, metavar="FILE", help=".stl or .3mf")
+    j.add_argument("--force", action="store_true", help="overwrite an existing file")
+    j.add_argument("--json", action="store_true", help="print the report as JSON")
+    j.set_defaults(func=_run_joint)
+
+    c = sub.add_parser("catalog", help="every joint of a catalog TOML (cad/catalog.toml)",
+                       formatter_class=RawDefaultsFormatter,
+                       epilog="example:\n  modten mesh catalog cad/catalog.toml -o cad/stl/")
+    c.add_argument("catalog", metavar="CATALOG.toml")
+    _add_mesh_options(c)
+    c.add_argument("-o", "--output", required=True, metavar="DIR")
+    c.add_argument("--format", choices=("stl", "3mf"), default="stl")
+    c.add_argument("--force", action="store_true", help="overwrite existing files")
+    c.add_argument("--json", action="store_true", help="print the reports as JSON")
+    c.set_defaults(func=_run_catalog)
+
+    s = sub.add_parser("set", help="the distinct joints of a robot or design TOML, with counts",
+                       formatter_class=RawDefaultsFormatter,
+                       epilog="example:\n  modten mesh set examples/modten10.toml -o joints/ "
+                              "--plate 220,220")
+    s.add_argument("robot", metavar="ROBOT.toml")
+    _add_mesh_options(s)
+    s.add_argument("-o", "--output", required=True, metavar="DIR")
+    s.add_argument("--format", choices=("stl", "3mf"), default="stl")
+    s.add_argument("--plate", metavar="X,Y", help="also lay all joints out on build plates of "
+                                                    "X x Y mm (one file per plate)")
+    s.add_argument("--force", action="store_true", help="overwrite existing files")
+    s.add_argument("--json", action="store_true", help="print the report as JSON")
+    s.set_defaults(func=_run_set)
+
+    v = sub.add_parser("preview", help="GLB of a solved pose: segments and joint meshes",
+                       formatter_class=RawDefaultsFormatter,
+                       epilog="example:\n  modten mesh preview examples/modten10.toml "
+                              "--tension T1=4 -o pose.glb")
+    v.add_argument("robot", metavar="ROBOT.toml")
+    v.add_argument("--tension", action="append", metavar="NAME=N",
+                   help="tendon tension in N (repeatable)")
+    v.add_argument("--no-gravity", action="store_true", help="solve without gravity")
+    v.add_argument("--chord-tol", type=float, default=0.05, metavar="MM",
+                   help="joint mesh resolution (coarser than for printing)")
+    v.add_argument("-o", "--output", required=True, metavar="FILE.glb")
+    v.add_argument("--force", action="store_true", help="overwrite an existing file")
+    v.add_argument("--json", action="store_true", help="print the summary as JSON")
+    v.set_defaults(func=_run_preview)
+
+    def _usage(args):
+        p.print_help()
+        return 2
+    p.set_defaults(func=_usage)

@@ -1,0 +1,190 @@
+"""Joint meshes: closed single bodies with the analytic volume and neck (issue 6)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from modten_design.cad import (DEFAULT_CHORD_TOLERANCE, circle_segments, export_mesh, load_catalog,
+                               load_mesh, marking_text, marking_volume, meridian_polygon, mesh_joint)
+from modten_design.cli import main
+from modten_design.errors import DataError, GeometryError, ParameterError
+from modten_design.joint import reference_joint
+from modten_design.printcheck import measure_neck, section_area
+from modten_design.units import MM
+
+CATALOG_NECKS_MM = np.arange(2.5, 8.0 + 1e-9, 0.5)   # issue 6: "every catalog neck 2.5–8 mm"
+
+
+def _bodies(mesh):
+    return len(mesh.split(only_watertight=False))
+
+
+@pytest.mark.parametrize("neck_mm", CATALOG_NECKS_MM)
+def test_catalog_neck_is_closed_single_body_with_analytic_volume_and_neck(neck_mm):
+    part = mesh_joint(reference_joint(neck_mm))
+    mesh = part.mesh
+    assert mesh.is_watertight and mesh.is_winding_consistent and mesh.is_volume
+    assert _bodies(mesh) == 1
+    # analytic: solid of revolution + 2 tabs (joint.volume) minus the engraving (analytic)
+    assert part.marking_volume > 0
+    assert part.volume == pytest.approx(part.joint.volume() - part.marking_volume, rel=5e-3)
+    # the neck measured back by slicing the mesh (numpy plane cuts, not manifold3d)
+    measured, z = measure_neck(mesh, part.joint.length / MM)
+    assert measured == pytest.approx(neck_mm, abs=0.05)
+    assert z == pytest.approx(part.joint.pivot_z / MM, abs=0.6)
+
+
+@pytest.mark.parametrize("neck_mm,bore_mm,profile", [(3.0, 1.0, "arc"), (5.0, 2.5, "cosine"),
+                                                     (8.0, 5.0, "arc"), (2.5, 1.6, "arc")])
+def test_bore_and_marking_keep_a_single_watertight_body(neck_mm, bore_mm, profile):
+    joint = reference_joint(neck_mm, bore_diameter=bore_mm * MM, profile=profile)
+    part = mesh_joint(joint)
+    mesh = part.mesh
+    assert mesh.is_watertight and mesh.is_volume and _bodies(mesh) == 1
+    assert part.volume == pytest.approx(joint.volume() - part.marking_volume, rel=5e-3)
+    # the bore is really there: the section at the neck has a hole of the bore's area
+    outer, inner = section_area(mesh, joint.pivot_z / MM)
+    assert inner == pytest.approx(math.pi * (bore_mm / 2) ** 2, rel=1e-7)
+    assert outer == pytest.approx(math.pi * (neck_mm / 2) ** 2, rel=1e-7)
+
+
+def test_marking_removes_exactly_its_analytic_volume():
+    joint = reference_joint(4.5)
+    marked, plain = mesh_joint(joint), mesh_joint(joint, marking=False)
+    assert plain.marking == "" and plain.marking_volume == 0.0
+    removed = plain.volume - marked.volume
+    # both meshes share the body and tabs exactly, so the difference is the engraving only
+    assert removed == pytest.approx(marking_volume(joint), rel=1e-6)
+    assert marked.marking == marking_text(joint) == "4.5"
+
+
+def test_marking_stays_outside_the_stiffness_region():
+    joint = reference_joint(3.5, bore_diameter=1.0 * MM)
+    marked, plain = mesh_joint(joint), mesh_joint(joint, marking=False)
+    L = joint.length / MM
+    for z in np.linspace(0.05, L - 0.05, 23):       # every section of the body is unchanged
+        assert section_area(marked.mesh, z) == pytest.approx(section_area(plain.mesh, z),
+                                                            rel=1e-12, abs=1e-12)
+    # while the tabs' sections (outside 0 <= z <= L) lose the strokes
+    zt = -0.5 * joint.tab_height / MM
+    assert section_area(marked.mesh, zt)[0] < section_area(plain.mesh, zt)[0] - 0.1
+    changed = np.setdiff1d(np.round(marked.mesh.vertices, 9).view("f8,f8,f8"),
+                           np.round(plain.mesh.vertices, 9).view("f8,f8,f8"))
+    zs = np.array([v[2] for v in changed])
+    assert zs.size > 0 and np.all((zs < 0) | (zs > L))
+
+
+def test_sections_of_the_revolution_have_the_circle_area():
+    joint = reference_joint(5.0)
+    part = mesh_joint(joint, marking=False)
+    zr = meridian_polygon(joint, part.chord_tolerance)
+    for z, r in zr[1:-1:5]:                     # at vertex rings the area is exact
+        outer, inner = section_area(part.mesh, z / MM)
+        assert outer == pytest.approx(math.pi * (r / MM) ** 2, rel=1e-7)
+        assert inner == pytest.approx(0.0, abs=1e-12)
+
+
+def test_meridian_polygon_stays_within_the_chord_tolerance():
+    for joint in (reference_joint(2.5), reference_joint(7.0, profile="cosine")):
+        tol = 0.02 * MM
+        zr = meridian_polygon(joint, tol)
+        assert zr[0, 0] == 0.0 and zr[-1, 0] == joint.length
+        assert joint.pivot_z in zr[:, 0]
+        z = np.linspace(0.0, joint.length, 20001)
+        chord = np.interp(z, zr[:, 0], zr[:, 1])
+        # distance from the chord, normal to it (the facet's distance from the surface)
+        k = np.clip(np.searchsorted(zr[:, 0], z) - 1, 0, len(zr) - 2)
+        cos = np.cos(np.arctan(np.diff(zr[:, 1]) / np.diff(zr[:, 0])))[k]
+        dev = (chord - joint.radius(z)) * cos
+        assert np.abs(dev).max() <= tol * 1.0001
+        if joint.profile == "arc":             # convex in z: chords lie outside the arc
+            assert dev.min() > -1e-12
+
+
+def test_volume_error_shrinks_with_the_chord_tolerance():
+    joint = reference_joint(3.0)
+    errors = []
+    for tol_mm in (0.08, 0.02, 0.005):
+        part = mesh_joint(joint, chord_tolerance=tol_mm * MM, marking=False)
+        errors.append(abs(part.volume / joint.volume() - 1.0))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 1e-3
+    assert errors[0] / errors[2] > 4.0             # first order in the tolerance at least
+
+
+def test_circle_segments_meets_the_sagitta():
+    for r, tol in ((6e-3, 1e-5), (1e-3, 1e-6), (0.5e-3, 5e-5)):
+        n = circle_segments(r, tol)
+        assert r * (1 - math.cos(math.pi / n)) <= tol and n % 4 == 0
+        assert r * (1 - math.cos(math.pi / (n - 4))) > tol or n - 4 < 8
+
+
+def test_export_stl_and_3mf_load_back_unchanged(tmp_path):
+    part = mesh_joint(reference_joint(4.0, bore_diameter=1.2 * MM))
+    for name in ("joint.stl", "joint.3mf"):
+        path = export_mesh(part, tmp_path / name)
+        back = load_mesh(path)
+        assert back.is_watertight and _bodies(back) == 1
+        # STL stores float32 vertices: volume to float32 precision
+        assert back.volume == pytest.approx(part.mesh.volume, rel=1e-5)
+        assert back.bounds == pytest.approx(part.mesh.bounds, abs=1e-5)
+        with pytest.raises(FileExistsError):
+            export_mesh(part, path)
+        export_mesh(part, path, force=True)
+    with open(tmp_path / "joint.stl", "rb") as fh:         # binary STL: 80-byte header + count
+        data = fh.read()
+    assert int.from_bytes(data[80:84], "little") == len(part.mesh.faces)
+    assert len(data) == 84 + 50 * len(part.mesh.faces)
+    with pytest.raises(ParameterError, match="stl"):
+        export_mesh(part, tmp_path / "joint.obj")
+
+
+def test_unprintable_requests_are_refused_with_the_reason():
+    with pytest.raises(GeometryError, match="two nozzle widths"):
+        mesh_joint(reference_joint(0.7))
+    with pytest.raises(GeometryError, match="under the nozzle width"):
+        mesh_joint(reference_joint(4.0, bore_diameter=3.5 * MM))
+    with pytest.raises(GeometryError, match="end_diameter"):
+        mesh_joint(reference_joint(12.0))
+    with pytest.raises(GeometryError, match="marking"):
+        mesh_joint(reference_joint(4.0, tab_height=1.0 * MM))
+    with pytest.raises(GeometryError, match="tab_height is 0"):
+        mesh_joint(reference_joint(4.0, tab_height=0.0))
+    assert mesh_joint(reference_joint(4.0, tab_height=0.0), marking=False).mesh.is_watertight
+    with pytest.raises(ParameterError, match="chord_tolerance"):
+        mesh_joint(reference_joint(4.0), chord_tolerance=0.0)
+    with pytest.raises(ParameterError, match="marking_depth"):
+        mesh_joint(reference_joint(4.0), marking_depth=5 * MM)
+
+
+def test_catalog_file_lists_necks_3_to_7(tmp_path):
+    from pathlib import Path
+    settings, joints = load_catalog(Path(__file__).parents[1] / "cad" / "catalog.toml")
+    necks = [j.neck_diameter / MM for j in joints]
+    assert necks == pytest.approx(np.arange(3.0, 7.01, 0.5), abs=1e-12)
+    assert settings["chord_tolerance_mm"] == pytest.approx(DEFAULT_CHORD_TOLERANCE / MM)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[catalog]\nnecks_mm = [3.0]\nnekcs = 1\n")
+    with pytest.raises(DataError, match="nekcs"):
+        load_catalog(bad)
+
+
+def test_cli_mesh_joint(tmp_path, capsys):
+    out = tmp_path / "j.stl"
+    assert main(["mesh", "joint", "--neck", "4.5", "--bore", "1.0", "-o", str(out),
+                 "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["report"]["ok"] and report["report"]["neck_measured_mm"] == pytest.approx(
+        4.5, abs=0.05)
+    assert load_mesh(out).is_watertight
+    assert main(["mesh", "joint", "--neck", "4.5", "-o", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["mesh", "joint", "--neck", "0.5", "-o", str(tmp_path / "k.stl")]) == 2
+    err = capsys.readouterr().err
+    assert "nozzle" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "k.stl").exists()
+    assert main(["mesh", "joint", "--neck", "4", "--bore", "3.5", "-o",
+                 str(tmp_path / "k.3mf")]) == 2
+    assert "wall" in capsys.readouterr().err
+    assert main(["mesh", "joint", "--neck", "4", "-o", str(tmp_path / "k.obj")]) == 2
