@@ -30,7 +30,7 @@ from .joint import HourglassJoint
 from .material import TPU_95A, Material
 from .units import DEG, MM
 
-__all__ = ["PrintReport", "check_print", "section_area", "measure_neck", "wall_thickness",
+__all__ = ["PrintReport", "check_print", "section_area", "count_bodies", "measure_neck", "wall_thickness",
            "overhang_angles", "ORIENTATIONS", "DEFAULT_BEND_LIMIT"]
 
 #: Bend limit for the strain check, rad: 30°, the largest bend of the paper's FEA protocol
@@ -131,6 +131,19 @@ def measure_neck(mesh, length_mm: float, *, samples: int = 49) -> tuple[float, f
     if dfine[j] < ds[k]:
         return float(dfine[j]), float(fine[j])
     return float(ds[k]), float(zs[k])
+
+
+def count_bodies(mesh) -> int:
+    """Number of edge-connected pieces of a triangle mesh (scipy connected components)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(mesh.faces)
+    if n == 0:
+        return 0
+    adj = np.asarray(mesh.face_adjacency, dtype=np.int64).reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(adj)), (adj[:, 0], adj[:, 1])), shape=(n, n))
+    return int(connected_components(graph, directed=False)[0])
 
 
 def _to_manifold(mesh):
@@ -363,7 +376,7 @@ def check_print(part, joint: HourglassJoint | None = None, *, material: Material
     watertight = bool(mesh.is_watertight)
     wound = bool(mesh.is_winding_consistent)
     is_volume = bool(mesh.is_volume)
-    bodies = len(mesh.split(only_watertight=False)) if len(mesh.faces) else 0
+    bodies = count_bodies(mesh)
     if not watertight:
         problems.append("mesh is not watertight")
     if not wound:

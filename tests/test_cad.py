@@ -10,14 +10,14 @@ from modten_design.cad import (DEFAULT_CHORD_TOLERANCE, circle_segments, export_
 from modten_design.cli import main
 from modten_design.errors import DataError, GeometryError, ParameterError
 from modten_design.joint import reference_joint
-from modten_design.printcheck import measure_neck, section_area
+from modten_design.printcheck import count_bodies, measure_neck, section_area
 from modten_design.units import MM
 
 CATALOG_NECKS_MM = np.arange(2.5, 8.0 + 1e-9, 0.5)   # issue 6: "every catalog neck 2.5–8 mm"
 
 
 def _bodies(mesh):
-    return len(mesh.split(only_watertight=False))
+    return count_bodies(mesh)
 
 
 @pytest.mark.parametrize("neck_mm", CATALOG_NECKS_MM)
