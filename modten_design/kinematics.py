@@ -1,4 +1,4 @@
-"""Pose conventions of the ModTen robot: joint directions, accelerometer angles, frames, shape error.
+"""Pose conventions of the ModTen robot: joint directions, accelerometer angles, frames, errors.
 
 Everything here is SI with radians; degrees appear only in the CSV reader/writer and in
 :meth:`ShapeComparison.to_dict`.  The conventions are those of the ModTen paper and of its public
@@ -45,6 +45,7 @@ __all__ = [
     "TfFrame", "ros_tf_chain",
     "StackFrames", "joint_coordinates", "robot_frames",
     "MeasuredAngles", "read_measured_angles", "write_measured_angles", "perturb_angles",
+    "synthesize_measurement", "PAPER_DIRECTION_RMSE",
     "ShapeComparison", "shape_rmse", "compare_shape",
 ]
 
@@ -785,6 +786,86 @@ def perturb_angles(theta, lam, sigma: float, *, seed: int = 0):
     noise = rng.normal(0.0, sigma, size=(theta.size, 2))
     d = R[:, :, 2] + noise[:, :1] * R[:, :, 0] + noise[:, 1:] * R[:, :, 1]
     return angles_from_direction(d)
+
+
+#: The paper's joint model on a held-out session: 5.9° direction RMSE (modten_release.md,
+#: "Pose-estimation results").  With :func:`perturb_angles` the direction RMSE is √2·sigma, so
+#: sigma = 5.9°/√2 makes synthetic measurements about as noisy as the robot's own estimates.
+PAPER_DIRECTION_RMSE = math.radians(5.9)
+
+
+def synthesize_measurement(robot, loads: dict, *,
+                           sigma: float = PAPER_DIRECTION_RMSE / math.sqrt(2), seed: int = 0,
+                           **solve_options) -> MeasuredAngles:
+    """Synthetic "measured" joint angles: predicted shapes plus direction noise.
+
+    For teaching and for tests only: it solves each load case with
+    :func:`modten_design.statics.solve_shape` and perturbs every joint direction with
+    :func:`perturb_angles`.  It is no substitute for measurements.
+
+    Parameters
+    ----------
+    robot : modten_design.robot.Robot
+    loads : dict label -> dict tendon name -> tension N
+        One pose per entry.
+    sigma : float
+        Direction noise per tangent axis, rad (default 5.9°/√2: the paper's direction RMSE).
+    seed : int
+        Pose k uses seed ``seed + k``.
+    **solve_options
+        Passed to ``solve_shape`` (e.g. ``gravity=False``).
+
+    Returns
+    -------
+    MeasuredAngles
+        ``source`` says it is synthetic.
+    """
+    from .statics import solve_shape
+
+    if not isinstance(loads, dict) or not loads:
+        raise ParameterError("loads must be a non-empty dict label -> {tendon: tension N}")
+    theta, lam = [], []
+    for k, (label, tensions) in enumerate(loads.items()):
+        shape = solve_shape(robot, tensions=tensions, **solve_options)
+        th, la = perturb_angles(shape.theta, shape.lam, sigma, seed=seed + k)
+        theta.append(th)
+        lam.append(la)
+    return MeasuredAngles(theta=np.array(theta), lam=np.array(lam),
+                          poses=tuple(str(label) for label in loads),
+                          source=f"synthetic: solve_shape({robot.name!r}) + direction noise "
+                                 f"sigma={math.degrees(sigma):.3g} deg, seed={seed}")
+
+
+# The bundled example examples/measured_curl.csv (see its header): the paper's 10-module robot
+# curled by tendon T1 (scenario 1 of the paper is a free planar curl under one tendon).
+_EXAMPLE_LOADS = {"T1_2N": {"T1": 2.0}, "T1_4N": {"T1": 4.0}}
+_EXAMPLE_SEED = 1
+_EXAMPLE_COMMAND = ("python -c \"from modten_design.kinematics import _make_example_curl; "
+                    "_make_example_curl('examples/measured_curl.csv', force=True)\"")
+
+
+def _make_example_curl(path, *, force: bool = False, robot_path=None) -> Path:
+    """Write the bundled synthetic example of measured angles (run from the repository root)."""
+    from importlib.resources import files
+
+    from .robot import load_robot
+
+    robot_path = robot_path or files("modten_design.examples") / "modten10.toml"
+    robot = load_robot(robot_path)
+    m = synthesize_measurement(robot, _EXAMPLE_LOADS, seed=_EXAMPLE_SEED)
+    comments = [
+        "SYNTHETIC EXAMPLE, NOT A MEASUREMENT: the ModTen paper published no per-joint angles.",
+        "Per-joint angles of examples/modten10.toml predicted by solve_shape (gravity on) with",
+        "tendon T1 at 2 N (pose T1_2N) and 4 N (pose T1_4N), then each joint direction moved by",
+        f"seeded Gaussian noise of {math.degrees(PAPER_DIRECTION_RMSE / math.sqrt(2)):.2f} deg "
+        "per tangent axis (kinematics.perturb_angles, seeds 1 and 2),",
+        "i.e. a 5.9 deg direction RMSE like the paper's released joint model on held-out data.",
+        "joint: 1 = nearest the base; theta_deg: azimuth about the previous segment's +z from +x;",
+        "lambda_deg: colatitude (bend); both relative to the previous segment (ModTen convention).",
+        f"Regenerate from the repository root: {_EXAMPLE_COMMAND}",
+    ]
+    return write_measured_angles(path, m.theta, m.lam, poses=m.poses, comments=comments,
+                                 force=force)
 
 
 # --------------------------------------------------------------------------------------------
