@@ -188,3 +188,89 @@ def test_cli_mesh_joint(tmp_path, capsys):
                  str(tmp_path / "k.3mf")]) == 2
     assert "wall" in capsys.readouterr().err
     assert main(["mesh", "joint", "--neck", "4", "-o", str(tmp_path / "k.obj")]) == 2
+
+
+# ---------------------------------------------------------------------------------- assembly
+def _robot(necks_mm, tendon=True):
+    from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
+    seg = SegmentSpec(0.035, 0.03, 0.016)
+    mods = tuple(Module(JointSpec(0.024, neck_diameter=d * MM, stiffness=0.05 * d), seg)
+                 for d in necks_mm)
+    tendons = (Tendon("T1", 0.011, 0.0, len(mods) - 1),) if tendon else ()
+    return Robot("test", mods, tendons)
+
+
+def _rot(axis, angle):
+    import trimesh.transformations as tf
+    return tf.rotation_matrix(angle, axis)[:3, :3]
+
+
+def test_joint_set_groups_necks_and_counts():
+    from modten_design.assembly import joint_set
+    s = joint_set(_robot([7.0, 5.0, 5.0, 3.5, 5.004, 3.5]))
+    assert [(p.neck_mm, p.count, p.modules) for p in s.parts] == [
+        (pytest.approx(3.5), 2, (4, 6)), (pytest.approx(5.0), 3, (2, 3, 5)),
+        (pytest.approx(7.0), 1, (1,))]
+    assert s.total == 6
+    with pytest.raises(GeometryError, match="module 2"):
+        joint_set(_robot([5.0, 0.5]))
+
+
+def test_write_joint_set_with_plates(tmp_path):
+    from modten_design.assembly import write_joint_set
+    robot = _robot([7.0, 5.0, 5.0, 3.5, 3.5, 3.5])
+    result = write_joint_set(robot, tmp_path, plate=(40 * MM, 40 * MM), fmt="3mf")
+    assert result.ok and result.total == 6 and len(result.parts) == 3
+    for p in result.parts:
+        back = load_mesh(p.file)
+        assert back.is_watertight and back.volume == pytest.approx(
+            p.report.volume_mm3, rel=1e-6)
+    # 12 mm parts + 5 mm gaps: 2 x 2 per 40 mm plate -> 6 copies on 2 plates
+    assert [pl["parts"] for pl in result.plates] == [4, 2]
+    from modten_design.cad import read_3mf
+    plate = read_3mf(result.plates[0]["file"])
+    assert len(plate) == 4
+    for m in plate:                      # on the plate, inside it, resting on z = 0
+        assert m.bounds[0][2] == pytest.approx(0.0, abs=1e-9)
+        assert np.all(m.bounds[0][:2] >= 0.0) and np.all(m.bounds[1][:2] <= 40.0)
+    lo = np.array([m.bounds[0] for m in plate])
+    hi = np.array([m.bounds[1] for m in plate])
+    for i in range(4):                   # no two parts overlap
+        for j in range(i):
+            assert np.any((lo[i][:2] >= hi[j][:2]) | (lo[j][:2] >= hi[i][:2]))
+    data = json.loads((tmp_path / "joint_set.json").read_text())
+    assert data["total_joints"] == 6 and data["distinct"] == 3
+    with pytest.raises(FileExistsError):
+        write_joint_set(robot, tmp_path)
+    with pytest.raises(GeometryError, match="does not fit"):
+        write_joint_set(robot, tmp_path / "small", plate=(15 * MM, 15 * MM))
+    assert not (tmp_path / "small").exists() or not any((tmp_path / "small").iterdir())
+
+
+def test_bend_joint_mesh_lands_on_both_faces():
+    from modten_design.assembly import bend_joint_mesh
+    joint = reference_joint(4.0)
+    part = mesh_joint(joint, chord_tolerance=0.05 * MM, marking=False)
+    v = part.mesh.vertices
+    h = joint.length
+    lower = np.eye(4)
+    lower[:3, :3] = _rot([0, 1, 0], 0.2)
+    lower[:3, 3] = [0.01, 0.0, 0.05]
+    # the pivot model: pivot h/2 along the lower face's axis, the upper face h/2 beyond it
+    R = lower[:3, :3] @ _rot([1, 1, 0], 0.5)
+    pivot = lower[:3, 3] + lower[:3, :3] @ [0, 0, h / 2]
+    upper = np.eye(4)
+    upper[:3, :3] = R
+    upper[:3, 3] = pivot + R @ [0, 0, h / 2]
+    out = bend_joint_mesh(v, h, lower, upper)
+    low = v[:, 2] <= 0.0
+    top = v[:, 2] >= h / MM
+    assert np.allclose(out[low], (lower[:3, :3] @ (v[low] * MM).T).T + lower[:3, 3], atol=1e-12)
+    up_local = v[top] * MM - [0, 0, h]
+    assert np.allclose(out[top], (R @ up_local.T).T + upper[:3, 3], atol=1e-12)
+    neck = np.abs(v[:, 2] - h / 2 / MM) < 1e-9
+    assert np.allclose(out[neck].mean(axis=0), pivot, atol=1e-9)
+    # straight pose: a plain translation
+    up0 = np.eye(4)
+    up0[:3, 3] = [0, 0, h]
+    assert np.allclose(bend_joint_mesh(v, h, np.eye(4), up0), v * MM, atol=1e-15)
