@@ -1,0 +1,617 @@
+"""Static shape of a tendon-driven joint stack: :func:`solve_shape`.
+
+Newton's method with the exact Jacobian of the casadi model (:mod:`modten_design.model`), a
+backtracking line search on ½‖F‖², a bounded step, warm starts, and load continuation when a
+direct solve fails.  Tendons under displacement control and contacts are complementarity
+conditions (tension ≥ 0, slack ≥ 0, tension · slack = 0; contact force ≥ 0, gap ≥ 0,
+force · gap = 0), written with the smoothed Fischer–Burmeister function and solved in the same
+Newton system, so a slack tendon reports exactly its zero tension (to ~1e-12 N) and a contact
+its normal force.
+
+Stability: where the loads have a potential (no moments fixed in space) the equilibrium is
+stable when the Hessian of the Lagrangian is positive definite on the tangent space of the
+active constraints (taut displacement-controlled tendons, touching contacts).  With moments
+there is no potential: the symmetric part of the Jacobian is tested instead, and
+``Shape.stability_note`` says so.
+
+Examples
+--------
+>>> from modten_design.robot import JointSpec, SegmentSpec, Module, Tendon, Robot
+>>> m = Module(JointSpec(0.024, stiffness=0.2), SegmentSpec(0.035, 0.03, 0.016))
+>>> robot = Robot("three", (m,) * 3, (Tendon("T1", 0.011, 0.0, 2),), gravity=(0, 0, 0))
+>>> shape = solve_shape(robot, tensions={"T1": 3.0})
+>>> shape.converged, shape.planar, round(float(shape.lam[0]), 4)
+(True, True, 0.1806)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ConvergenceError, ParameterError
+from .units import DEG, MM
+
+__all__ = ["Shape", "Contact", "solve_shape", "planar_axis"]
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One active contact between a segment and an obstacle.
+
+    obstacle : int  index in ``robot.obstacles``; module : int  0-based segment;
+    point : (3,) m  on the segment's surface; normal : (3,) unit, from obstacle to robot;
+    force : (3,) N  exerted by the obstacle on the robot (= magnitude · normal);
+    magnitude : N; gap : m (≈ 0).
+    """
+
+    obstacle: int
+    module: int
+    point: np.ndarray
+    normal: np.ndarray
+    force: np.ndarray
+    magnitude: float
+    gap: float
+
+    def to_dict(self) -> dict:
+        return {"obstacle": self.obstacle, "module": self.module + 1,
+                "point_mm": (self.point / MM).tolist(), "force_n": self.force.tolist(),
+                "magnitude_n": self.magnitude}
+
+
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """An equilibrium shape.
+
+    Attributes
+    ----------
+    theta, lam : ndarray (n,)
+        Per joint, azimuth θ and colatitude λ (rad) of the next segment's axis in the
+        previous segment's frame (the ModTen convention).
+    twist : ndarray (n,)
+        Twist of each joint about its own axis, rad (0 unless solved with ``twist=True``).
+    pivots : ndarray (n, 3)
+        Joint pivots, m.
+    tip : ndarray (3,)
+        Centre of the last segment's top face, m.
+    frames : ndarray (n, 4, 4)
+        Each segment's lower-face frame in the base frame (rotation, origin m).
+    tops : ndarray (n, 3)
+        Centres of the segments' top faces, m.
+    tensions : dict name -> N
+        Every tendon's tension (given, or found under displacement control, exactly 0 when
+        slack up to ~1e-12 N).
+    slacks : dict name -> m
+        Slack of displacement-controlled tendons (0 when taut).
+    tendon_lengths : dict name -> m
+        Routed lengths across the joint gaps.
+    contacts : list of Contact
+        Active contacts (force above ``1e-9`` N).
+    converged : bool
+    stable : bool or None
+        None when stability could not be judged.
+    stability_note : str
+    min_eigenvalue : float
+        Smallest eigenvalue of the (reduced) Hessian, N·m/rad.
+    residual : float
+        Max-norm of the final residual (N·m for equilibrium rows, N for complementarity).
+    iterations : int
+        Newton iterations (all continuation steps together).
+    planar : bool
+    q : ndarray
+        The solver's coordinates (see :mod:`modten_design.model`), for warm starts.
+    state : ndarray
+        Full unknown vector (q, tensions of pulled tendons, contact forces).
+    warnings : tuple of str
+    """
+
+    theta: np.ndarray
+    lam: np.ndarray
+    twist: np.ndarray
+    pivots: np.ndarray
+    tip: np.ndarray
+    frames: np.ndarray
+    tops: np.ndarray
+    tensions: dict
+    slacks: dict
+    tendon_lengths: dict
+    contacts: list
+    converged: bool
+    stable: bool | None
+    stability_note: str
+    min_eigenvalue: float
+    residual: float
+    iterations: int
+    planar: bool
+    q: np.ndarray
+    state: np.ndarray = field(repr=False)
+    warnings: tuple = ()
+    key: tuple = field(default=(), repr=False)
+
+    @property
+    def n_modules(self) -> int:
+        return len(self.theta)
+
+    def points(self) -> np.ndarray:
+        """Base top face, pivots and the tip, ``(n + 2, 3)`` m (for comparisons)."""
+        return np.vstack([np.zeros(3), self.pivots, self.tip])
+
+    def to_dict(self) -> dict:
+        """The JSON form of ``modten shape --json`` (mm, deg, N at this edge)."""
+        return {
+            "converged": bool(self.converged),
+            "stable": self.stable,
+            "residual": float(self.residual),
+            "joints": [{"theta_deg": float(t / DEG), "lambda_deg": float(lm / DEG)}
+                       for t, lm in zip(self.theta, self.lam)],
+            "pivots_mm": (self.pivots / MM).tolist(),
+            "tip_mm": (self.tip / MM).tolist(),
+            "tensions_n": {k: float(v) for k, v in self.tensions.items()},
+            "contacts": [c.to_dict() for c in self.contacts],
+            "iterations": int(self.iterations),
+            "planar": bool(self.planar),
+            "stability_note": self.stability_note,
+            "warnings": list(self.warnings),
+        }
+
+
+# =========================================================================== validation
+def _check_named(values, robot, what):
+    out = {}
+    if values is None:
+        return out
+    if not isinstance(values, dict):
+        raise ParameterError(f"{what} must be a dict tendon name -> value, got "
+                             f"{type(values).__name__}")
+    for name, v in values.items():
+        robot.tendon(name)      # raises naming the known tendons
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{what}[{name!r}] must be a number, got {v!r}") from None
+        if not math.isfinite(x):
+            raise ParameterError(f"{what}[{name!r}] must be finite, got {v!r}")
+        if x < 0:
+            raise ParameterError(f"{what}[{name!r}] must be >= 0 (tendons only pull), got {x}")
+        out[name] = x
+    return out
+
+
+def _check_vec(v, what):
+    arr = np.asarray(v, dtype=float).reshape(-1) if v is not None else None
+    if arr is None:
+        return None
+    if arr.size != 3 or not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{what} must be 3 finite numbers, got {v!r}")
+    return arr
+
+
+def _check_loads(loads, robot, what, with_point):
+    out = []
+    for k, item in enumerate(loads or ()):
+        if not isinstance(item, (tuple, list)) or len(item) not in ((2, 3) if with_point
+                                                                    else (2,)):
+            form = "(module, force[, point])" if with_point else "(module, moment)"
+            raise ParameterError(f"{what}[{k}] must be {form}, got {item!r}")
+        i = item[0]
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not \
+                0 <= i < robot.n_modules:
+            raise ParameterError(f"{what}[{k}] module must be an integer in 0..."
+                                 f"{robot.n_modules - 1}, got {i!r}")
+        vec = _check_vec(item[1], f"{what}[{k}] vector")
+        if with_point:
+            pt = (_check_vec(item[2], f"{what}[{k}] point") if len(item) == 3 else
+                  np.array([0.0, 0.0, robot.modules[i].segment.length]))
+            out.append((int(i), vec, pt))
+        else:
+            out.append((int(i), vec))
+    return out
+
+
+# =========================================================================== planar check
+def planar_axis(robot, tensions, pulls, gravity, tip_force, forces, moments, contact):
+    """The bending axis u (unit, ⟂ z) if the problem is planar, else None.
+
+    Planar: all loaded tendons lie in one plane through the axis (angles φ0 or φ0 + π),
+    gravity, forces and force points have no component along u = (−sin φ0, cos φ0, 0),
+    moments are parallel to u, and the obstacles are symmetric about the plane.
+    """
+    eps = 1e-12
+    active = [t for t in robot.tendons if tensions.get(t.name, 0.0) > 0 or t.name in pulls]
+    if active:
+        phi0 = active[0].angle
+        if any(abs(math.sin(t.angle - phi0)) > 1e-12 for t in active):
+            return None
+    else:
+        vecs = [gravity] + ([tip_force] if tip_force is not None else []) + \
+               [f[1] for f in forces]
+        phi0 = 0.0
+        for v in vecs:
+            if np.hypot(v[0], v[1]) > eps:
+                phi0 = math.atan2(v[1], v[0])
+                break
+        else:
+            for mm in moments:
+                if np.hypot(mm[1][0], mm[1][1]) > eps:
+                    phi0 = math.atan2(mm[1][1], mm[1][0]) - math.pi / 2
+                    break
+    u = np.array([-math.sin(phi0), math.cos(phi0), 0.0])
+    scale = lambda v: max(1.0, float(np.linalg.norm(v)))  # noqa: E731
+    if abs(u @ gravity) > eps * scale(gravity):
+        return None
+    if tip_force is not None and abs(u @ tip_force) > eps * scale(tip_force):
+        return None
+    for _, f, pt in forces:
+        if abs(u @ f) > eps * scale(f) or abs(u @ pt) > 1e-12:
+            return None
+    for _, mv in moments:
+        if np.linalg.norm(mv - (u @ mv) * u) > eps * scale(mv):
+            return None
+    if contact:
+        for o in robot.obstacles:
+            if o.kind == "sphere" and abs(u @ np.asarray(o.center)) > 1e-12:
+                return None
+            if o.kind == "capsule" and (abs(u @ np.asarray(o.a)) > 1e-12
+                                        or abs(u @ np.asarray(o.b)) > 1e-12):
+                return None
+            if o.kind == "plane" and abs(u @ np.asarray(o.normal)) > 1e-12:
+                return None
+            if o.kind == "box":
+                R = np.asarray(o.rotation)
+                if abs(u @ np.asarray(o.center)) > 1e-12 or not np.any(
+                        np.abs(np.abs(R.T @ u) - 1) < 1e-12):
+                    return None
+    return u
+
+
+# =========================================================================== Newton
+class _System:
+    """The KKT Function of a model with an active set, evaluated in numpy."""
+
+    def __init__(self, kkt, nq, nz, sc):
+        self.kkt, self.nq, self.nz, self.sc = kkt, nq, nz, sc
+
+    def eval(self, z, p, active):
+        F, C, JF, JC = self.kkt.call([z, p])
+        F = F.full().ravel()
+        nq = self.nq
+        if self.nz == nq:
+            return F, JF.full(), F, None
+        C = C.full().ravel()
+        m = z[nq:]
+        rows = np.where(active, self.sc * C, m)
+        Fs = np.concatenate([F, rows])
+        J = np.empty((self.nz, self.nz))
+        J[:nq] = JF.full()
+        JCd = JC.full() * self.sc[:, None]
+        inact = ~active
+        JCd[inact] = 0.0
+        k = np.nonzero(inact)[0]
+        JCd[k, nq + k] = 1.0
+        J[nq:] = JCd
+        return Fs, J, F, C
+
+
+def _newton(system, z, p, active, tol, max_iter, max_step):
+    """Damped Newton for one active set; returns (z, iterations, residual, ok, C)."""
+    nq = system.nq
+    Fs, J, _, C = system.eval(z, p, active)
+    nf = float(np.max(np.abs(Fs))) if Fs.size else 0.0
+    for it in range(max_iter):
+        if not math.isfinite(nf):
+            return z, it, nf, False, C
+        if nf <= tol:
+            return z, it, nf, True, C
+        try:
+            dz = np.linalg.solve(J, -Fs)
+        except np.linalg.LinAlgError:
+            dz = np.linalg.lstsq(J, -Fs, rcond=None)[0]
+        big = float(np.max(np.abs(dz[:nq]))) if nq else 0.0
+        if big > max_step:
+            dz *= max_step / big
+        phi = float(Fs @ Fs)
+        t = 1.0
+        while True:
+            zn = z + t * dz
+            Fn, Jn, _, Cn = system.eval(zn, p, active)
+            phin = float(Fn @ Fn)
+            if math.isfinite(phin) and phin <= (1.0 - 1e-4 * t) * phi:
+                break
+            t *= 0.5
+            if t < 1e-6:
+                return z, it + 1, nf, False, C
+        z, Fs, J, C = zn, Fn, Jn, Cn
+        nf = float(np.max(np.abs(Fs)))
+    return z, max_iter, nf, nf <= tol, C
+
+
+def _solve_active(system, z, p, active, tol, max_iter, max_step):
+    """Active-set loop around :func:`_newton`: tension/contact force ≥ 0, slack/gap ≥ 0."""
+    nq = system.nq
+    total = 0
+    seen = set()
+    res = float("inf")
+    for _ in range(40):
+        z, its, res, ok, C = _newton(system, z, p, active, tol, max_iter, max_step)
+        total += its
+        if not ok or C is None:
+            return z, total, res, ok, active
+        mult = z[nq:]
+        release = active & (mult < -1e-10)
+        add = ~active & (C < -1e-11)
+        if not release.any() and not add.any():
+            return z, total, res, True, active
+        seen.add(active.tobytes())
+        new = (active & ~release) | add
+        if new.tobytes() in seen:        # cycling: change one constraint at a time
+            new = active.copy()
+            if add.any():
+                new[int(np.argmin(np.where(add, C, np.inf)))] = True
+            else:
+                new[int(np.argmin(np.where(release, mult, np.inf)))] = False
+        active = new
+        z = z.copy()
+        z[nq:][~active] = 0.0
+    return z, total, res, False, active
+
+
+# =========================================================================== public
+def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=None,
+                forces=None, moments=None, contact=True, twist=False, planar="auto", q0=None,
+                torsion_stiffness=None, tol=1e-10, max_iter=60, max_step=0.5,
+                continuation=True) -> Shape:
+    """The static equilibrium shape of ``robot`` under tendon and external loads.
+
+    Parameters
+    ----------
+    robot : Robot
+    tensions : dict tendon name -> N, optional
+        Force control: constant tensions (≥ 0).  Tendons not named are at 0 N.
+    pulls : dict tendon name -> m, optional
+        Displacement control: pull-in length (≥ 0) from the straight, just-taut state.  The
+        tendon's tension is found (0 when it goes slack).  A tendon's ``stiffness`` (N/m)
+        makes it elastic.  A tendon may not be in both dicts.
+    gravity : bool or (3,) m/s²
+        True: ``robot.gravity``; False: none; or a vector in the base frame.
+    tip_force : (3,) N, optional
+        Force fixed in space at the tip (centre of the last segment's top face).
+    forces : sequence of (module, force (3,) N[, point (3,) m]), optional
+        Point forces fixed in space on segments (0-based module; the point is in the
+        segment's lower-face frame, default the centre of its top face).
+    moments : sequence of (module, moment (3,) N·m), optional
+        Moments fixed in space (base frame) on segments; they have no potential.
+    contact : bool
+        Include the robot's obstacles (no penetration, frictionless).
+    twist : bool
+        Model twist with the torsion stiffness (``torsion_stiffness`` (n,) N·m/rad, default
+        the robot's); default the paper's no-twist joints.
+    planar : "auto", True or False
+        Solve with one angle per joint when the problem is planar ("auto" decides).
+    q0 : Shape or array, optional
+        Warm start (a previous Shape of the same structure, or coordinates).
+    tol : float
+        Convergence: max-norm of the residual (N·m and N).
+    max_iter, max_step : int, float (rad)
+        Newton iterations per solve; largest coordinate change per step.
+    continuation : bool
+        On failure, ramp the loads from zero in adaptive steps.
+
+    Returns
+    -------
+    Shape
+
+    Raises
+    ------
+    ParameterError
+        Unknown tendon, negative or non-finite tension/pull/load, bad modules.
+    ConvergenceError
+        No equilibrium found (with the residual reached); never a false ``converged``.
+    """
+    from .model import build_model
+
+    tensions = _check_named(tensions, robot, "tensions")
+    pulls = _check_named(pulls, robot, "pulls")
+    both = set(tensions) & set(pulls)
+    if both:
+        raise ParameterError(f"tendon {sorted(both)[0]!r} given both a tension and a pull")
+    if gravity is True:
+        g = np.asarray(robot.gravity, float)
+    elif gravity is False or gravity is None:
+        g = np.zeros(3)
+    else:
+        g = _check_vec(gravity, "gravity")
+    tipf = _check_vec(tip_force, "tip_force")
+    fl = _check_loads(forces, robot, "forces", True)
+    ml = _check_loads(moments, robot, "moments", False)
+    use_contact = bool(contact) and bool(robot.obstacles)
+    if planar not in ("auto", True, False):
+        raise ParameterError(f"planar must be 'auto', True or False, got {planar!r}")
+    u = None
+    if planar in ("auto", True):
+        u = planar_axis(robot, tensions, pulls, g, tipf, fl, ml, use_contact)
+        if planar is True and u is None:
+            raise ParameterError("planar=True but the tendons, loads or obstacles are not in "
+                                 "one plane through the robot's axis")
+    is_planar = u is not None
+    if torsion_stiffness is not None:
+        kt = np.asarray(torsion_stiffness, float).reshape(-1)
+        if kt.size != robot.n_modules or not np.all(np.isfinite(kt)) or np.any(kt <= 0):
+            raise ParameterError(f"torsion_stiffness must be {robot.n_modules} finite values "
+                                 f"> 0 (N·m/rad), got {torsion_stiffness!r}")
+    else:
+        kt = None
+
+    model = build_model(robot, twist=twist, planar=is_planar,
+                        force_modules=[f[0] for f in fl], moment_modules=[mm[0] for mm in ml],
+                        with_obstacles=use_contact)
+    p = model.params(robot, tensions=tensions, pulls=pulls, gravity=g, tip_force=tipf,
+                     forces=fl, moments=ml, planar_axis=u, torsion_stiffness=kt)
+    names = robot.tendon_names
+    mask = tuple(nm in pulls for nm in names)
+    sysd = model.system(mask, use_contact)
+    nq, nd, nc, nz = model.q_size, sysd["nd"], sysd["nc"], sysd["nz"]
+    kref = float(np.median(p[model.layout["k_bend"]]))
+    rt = [t.radius for j, t in enumerate(robot.tendons) if mask[j]]
+    c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
+    c_g = kref / (0.5 * robot.total_length()) ** 2
+    sc = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
+    system = _System(sysd["KKT"], nq, nz, sc)
+
+    key = (model.spec, mask, use_contact)
+    z0 = np.zeros(nz)
+    if isinstance(q0, Shape):
+        if q0.key == key:
+            z0 = q0.state.copy()
+        elif len(q0.q) == nq:
+            z0[:nq] = q0.q
+    elif q0 is not None:
+        qa = np.asarray(q0, float).reshape(-1)
+        if qa.size != nq or not np.all(np.isfinite(qa)):
+            raise ParameterError(f"q0 must have {nq} finite coordinates for this problem, got "
+                                 f"{qa.size}")
+        z0[:nq] = qa
+    active0 = np.zeros(nd + nc, dtype=bool)
+    if nd + nc:
+        C0 = sysd["KKT"].call([z0, p])[1].full().ravel()
+        active0 = (z0[nq:] > 0) | (C0 < 0)
+
+    z, its, res, ok, active = _solve_active(system, z0, p, active0, tol, max_iter, max_step)
+    total_its = its
+    if not ok and continuation:
+        p0 = model.params(robot, gravity=np.zeros(3), planar_axis=u, torsion_stiffness=kt,
+                          forces=[(i, np.zeros(3), pt) for i, _, pt in fl],
+                          moments=[(i, np.zeros(3)) for i, _ in ml])
+        zc, act = np.zeros(nz), np.zeros(nd + nc, dtype=bool)
+        alpha, step = 0.0, 0.125
+        while alpha < 1.0:
+            trial = min(1.0, alpha + step)
+            pa = p0 + trial * (p - p0)
+            zt, its, res, ok, at = _solve_active(system, zc, pa, act, tol, max_iter, max_step)
+            total_its += its
+            if ok:
+                alpha, zc, act = trial, zt, at
+                step = min(2 * step, 0.25)
+            else:
+                step *= 0.5
+                if step < 1e-3:
+                    break
+        if ok and alpha >= 1.0:
+            z, active = zc, act
+        else:
+            ok = False
+    if not ok:
+        raise ConvergenceError(
+            f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
+            f"Newton iterations", residual=res)
+    return _make_shape(robot, model, sysd, system, z, p, res, total_its, mask, active,
+                       is_planar, key)
+
+
+def _make_shape(robot, model, sysd, system, z, p, res, its, mask, active, is_planar, key):
+    nq, nd, nc = model.q_size, sysd["nd"], sysd["nc"]
+    n = model.n
+    q = z[:nq]
+    out = model.forward.call([q, p])
+    pivots = out[0].full().T
+    rot = out[1].full()
+    lower = out[2].full()
+    tops = out[3].full().T
+    tip = out[5].full().ravel()
+    dirs = out[6].full()
+    ell = out[7].full().ravel()
+    frames = np.zeros((n, 4, 4))
+    frames[:, :3, :3] = rot.reshape(3, n, 3).transpose(1, 0, 2)
+    frames[:, :3, 3] = lower.T
+    frames[:, 3, 3] = 1.0
+    theta = np.arctan2(dirs[1], dirs[0])
+    lam = np.arctan2(np.hypot(dirs[0], dirs[1]), dirs[2])
+    twist = np.zeros(n)
+    if model.spec.twist:
+        prev = np.eye(3)
+        for i in range(n):
+            Ri = frames[i, :3, :3]
+            rel = prev.T @ Ri
+            twist[i] = _twist_angle(rel)
+            prev = Ri
+    names = robot.tendon_names
+    L = model.layout
+    tensions, slacks = {}, {}
+    for j, name in enumerate(names):
+        tensions[name] = 0.0 if mask[j] else float(p[L["tension"].start + j])
+    Fs, J, _, C = system.eval(z, p, active)
+    disp_idx = sysd["disp_index"]
+    for k, j in enumerate(disp_idx):
+        name = names[j]
+        if active[k]:
+            tensions[name] = max(float(z[nq + k]), 0.0)
+            slacks[name] = 0.0
+        else:
+            tensions[name] = 0.0                 # exactly: the active set keeps it at 0
+            slacks[name] = max(float(C[k]), 0.0)
+    contacts = []
+    gaps_now = np.zeros(0)
+    lam_c = z[nq + nd:]
+    if nc:
+        g_out = model.gaps.call([q, p])
+        gaps_now = g_out[0].full().ravel()
+        pts = g_out[1].full()
+        nrm = g_out[2].full()
+        for c in np.nonzero(active[nd:] & (lam_c > 1e-9))[0]:
+            o, i = model.contact_info[c]
+            contacts.append(Contact(o, i, pts[:, c].copy(), nrm[:, c].copy(),
+                                    lam_c[c] * nrm[:, c], float(lam_c[c]), float(gaps_now[c])))
+    # stability: Hessian of the Lagrangian on the tangent space of the active constraints
+    H = J[:nq, :nq]
+    Hs = 0.5 * (H + H.T)
+    rows = []
+    if nd + nc:
+        Cj = system.kkt.call([z, p])[3].full()[:, :nq]
+        strong = active & (z[nq:] > 1e-9)
+        rows = Cj[strong]
+    if len(rows):
+        _, sv, Vt = np.linalg.svd(rows)
+        rank = int(np.sum(sv > 1e-10 * max(1.0, sv[0])))
+        Z = Vt[rank:].T
+        Hs = Z.T @ Hs @ Z
+    if Hs.size:
+        eig = np.linalg.eigvalsh(Hs)
+        min_eig = float(eig[0])
+        stable = bool(min_eig > 1e-10 * max(1e-300, float(np.max(np.abs(eig)))))
+    else:
+        min_eig, stable = float("inf"), True
+    if model.has_potential:
+        note = "Hessian of the energy" + (" on the active constraints' tangent space"
+                                          if len(rows) else "")
+    else:
+        note = ("no potential (moments fixed in space): eigenvalues of the Jacobian's "
+                "symmetric part")
+    warns = []
+    over = np.nonzero(lam > robot.bend_limit + 1e-12)[0]
+    if over.size:
+        warns.append(f"joint(s) {', '.join(str(i + 1) for i in over)} bend beyond the bend "
+                     f"limit {robot.bend_limit / DEG:.0f}° (largest {lam.max() / DEG:.1f}°): "
+                     "the stiffness law is only known up to it")
+    if not stable:
+        warns.append("the equilibrium is unstable (snap-through or buckling possible)")
+    if nc and np.any(gaps_now < -1e-8):
+        warns.append(f"penetration of {-gaps_now.min() / MM:.3g} mm remains")
+    return Shape(theta=theta, lam=lam, twist=twist, pivots=pivots, tip=tip, frames=frames,
+                 tops=tops, tensions=tensions, slacks=slacks,
+                 tendon_lengths={nm: float(ell[j]) for j, nm in enumerate(names)},
+                 contacts=contacts, converged=True, stable=stable, stability_note=note,
+                 min_eigenvalue=min_eig, residual=float(res), iterations=int(its),
+                 planar=is_planar, q=q.copy(), state=z.copy(), warnings=tuple(warns), key=key)
+
+
+def _twist_angle(rel: np.ndarray) -> float:
+    """Twist ψ of a relative rotation: rel = R_min(d) R_z(ψ), d = rel e_z, rad."""
+    d = rel[:, 2]
+    c = d[2]
+    if c <= -1 + 1e-12:
+        return float("nan")
+    v = np.array([-d[1], d[0], 0.0])
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    Rmin = np.eye(3) + K + K @ K / (1.0 + c)
+    M = Rmin.T @ rel
+    return math.atan2(M[1, 0], M[0, 0])
