@@ -39,9 +39,10 @@ __all__ = [
     "DEFAULT_CHORD_TOLERANCE", "DEFAULT_MARKING_DEPTH",
 ]
 
-#: Default chord tolerance, m.  0.01 mm keeps the mesh volume within ~0.1 % of the analytic
-#: solid (benchmarks/bench_cad.py) while a joint stays below ~10k triangles; it is 1/20 of a
-#: 0.2 mm layer and far under the ±0.2 mm print tolerance of physics.md ("Printability").
+#: Default chord tolerance, m.  0.01 mm keeps the mesh volume within 0.21 % of the analytic
+#: solid for necks 2.5–8 mm (benchmarks/bench_cad.py; the error is first order in the
+#: tolerance) at ~4000 triangles a joint; it is 1/20 of a 0.2 mm layer and far under the
+#: ±0.2 mm print tolerance of physics.md ("Printability").
 DEFAULT_CHORD_TOLERANCE = 0.01 * MM
 
 #: Depth of the engraved marking, m: 0.5 mm = 2–3 layers of 0.2 mm, deep enough to see and to

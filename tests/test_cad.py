@@ -274,3 +274,31 @@ def test_bend_joint_mesh_lands_on_both_faces():
     up0 = np.eye(4)
     up0[:3, 3] = [0, 0, h]
     assert np.allclose(bend_joint_mesh(v, h, np.eye(4), up0), v * MM, atol=1e-15)
+
+
+def test_preview_glb_of_a_pose(tmp_path):
+    import trimesh
+    from modten_design.assembly import _face_frames, preview_scene, write_preview
+    from modten_design.kinematics import robot_frames
+    robot = _robot([7.0, 5.0, 5.0, 3.5])
+    pose = robot_frames(robot, [0.3, 0.3, -0.2, 0.1], [0.2, 0.3, 0.3, 0.4])
+    # the joints' faces are the model's: pivot h/2 from both faces
+    for (lo, up), pivot in zip(_face_frames(robot, pose), pose.pivots):
+        assert np.allclose(lo[:3, 3] + lo[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-12)
+        assert np.allclose(up[:3, 3] - up[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-12)
+    scene = preview_scene(robot, pose)
+    assert len(scene.geometry) == 1 + 2 * robot.n_modules
+    # each bent joint's neck ring is centred on its pivot
+    for i, pivot in enumerate(pose.pivots):
+        geom = scene.geometry[f"joint_{i + 1}"]
+        assert np.linalg.norm(geom.vertices.mean(axis=0) - pivot) < 3e-3
+    pose = type("Pose", (), {"frames": pose.frames, "tip": pose.tip, "lam": pose.lam,
+                             "converged": True})()
+    out = write_preview(robot, tmp_path / "pose.glb", shape=pose)
+    back = trimesh.load(out["file"], file_type="glb")
+    assert len(back.geometry) == 1 + 2 * robot.n_modules
+    assert out["max_bend_deg"] == pytest.approx(math.degrees(0.4), abs=1e-3)
+    with pytest.raises(FileExistsError):
+        write_preview(robot, tmp_path / "pose.glb", shape=pose)
+    with pytest.raises(ParameterError, match="glb"):
+        write_preview(robot, tmp_path / "pose.gltf", shape=pose)
