@@ -302,3 +302,76 @@ def test_preview_glb_of_a_pose(tmp_path):
         write_preview(robot, tmp_path / "pose.glb", shape=pose)
     with pytest.raises(ParameterError, match="glb"):
         write_preview(robot, tmp_path / "pose.gltf", shape=pose)
+
+
+ROBOT_TOML = """
+name = "three-section test"
+[defaults]
+joint_length_mm = 24.0
+segment_length_mm = 35.0
+segment_mass_g = 30.0
+segment_radius_mm = 16.0
+[[section]]
+count = 2
+neck_mm = 7.0
+stiffness_nmm_per_deg = 8.0
+[[section]]
+count = 2
+neck_mm = 5.0
+stiffness_nmm_per_deg = 4.0
+[[section]]
+count = 1
+neck_mm = 3.5
+stiffness_nmm_per_deg = 2.0
+[[tendon]]
+name = "T1"
+radius_mm = 11.0
+angle_deg = 0.0
+end_module = 5
+"""
+
+
+def test_cli_mesh_set_and_preview(tmp_path, capsys):
+    import trimesh
+    robot_file = tmp_path / "robot.toml"
+    robot_file.write_text(ROBOT_TOML)
+    out = tmp_path / "joints"
+    assert main(["mesh", "set", str(robot_file), "-o", str(out), "--plate", "60,60",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["total_joints"] == 5 and data["distinct"] == 3
+    assert [p["count"] for p in data["parts"]] == [1, 2, 2]
+    assert len(list(out.glob("joint_neck_*.stl"))) == 3 and (out / "plate_1.stl").exists()
+    assert main(["mesh", "set", str(robot_file), "-o", str(out)]) == 2     # no --force
+    assert "exists" in capsys.readouterr().err
+    glb = tmp_path / "pose.glb"
+    assert main(["mesh", "preview", str(robot_file), "--tension", "T1=3", "-o", str(glb),
+                 "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["converged"] and summary["max_bend_deg"] > 1.0
+    assert len(trimesh.load(glb, file_type="glb").geometry) == 11
+    assert main(["mesh", "preview", str(robot_file), "--tension", "T9=3", "-o",
+                 str(tmp_path / "x.glb")]) == 2
+    assert "T9" in capsys.readouterr().err
+
+
+def test_preview_of_a_solved_shape_follows_its_frames():
+    from modten_design.assembly import _face_frames, preview_scene
+    from modten_design.robot import robot_from_dict
+    from modten_design.statics import solve_shape
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover
+        import tomli as tomllib
+    robot = robot_from_dict(tomllib.loads(ROBOT_TOML))
+    shape = solve_shape(robot, tensions={"T1": 3.0})
+    assert shape.converged
+    scene = preview_scene(robot, shape)
+    for i, ((lo, up), pivot) in enumerate(zip(_face_frames(robot, shape), shape.pivots)):
+        assert np.allclose(lo[:3, 3] + lo[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-9)
+        assert np.allclose(up[:3, 3] - up[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-9)
+    # the last segment's top face centre is the shape's tip
+    seg = scene.geometry["segment_5"]
+    top = seg.vertices[np.argmax(seg.vertices @ shape.frames[-1][:3, 2])]
+    axis = shape.frames[-1][:3, 2]
+    assert float((top - shape.tip) @ axis) == pytest.approx(0.0, abs=1e-9)
