@@ -375,3 +375,64 @@ def test_preview_of_a_solved_shape_follows_its_frames():
     top = seg.vertices[np.argmax(seg.vertices @ shape.frames[-1][:3, 2])]
     axis = shape.frames[-1][:3, 2]
     assert float((top - shape.tip) @ axis) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_seeded_random_joints_are_closed_with_the_analytic_volume():
+    rng = np.random.default_rng(6)
+    built = 0
+    while built < 8:
+        end = rng.uniform(9.0, 16.0)
+        neck = rng.uniform(2.0, 0.8 * end)
+        root = rng.uniform(5.0, 7.0)
+        kw = dict(end_diameter=end * MM, length=rng.uniform(12.0, 36.0) * MM,
+                  profile=str(rng.choice(["arc", "cosine"])),
+                  bore_diameter=float(rng.choice([0.0, rng.uniform(0.5, 0.6 * neck)])) * MM,
+                  tab_height=rng.uniform(3.0, 6.0) * MM, tab_root_width=root * MM,
+                  tab_tip_width=(root + rng.uniform(0.0, 3.0)) * MM,
+                  tab_depth=rng.uniform(5.0, 8.0) * MM)
+        try:
+            joint = reference_joint(neck, **kw)
+        except GeometryError:
+            continue                     # e.g. a tab that does not fit its end face
+        part = mesh_joint(joint)
+        mesh = part.mesh
+        assert mesh.is_watertight and mesh.is_volume and _bodies(mesh) == 1, kw
+        assert part.volume == pytest.approx(part.expected_volume, rel=5e-3), kw
+        assert measure_neck(mesh, joint.length / MM)[0] == pytest.approx(neck, abs=0.05)
+        built += 1
+
+
+def test_measured_neck_sees_a_scaled_mesh():
+    part = mesh_joint(reference_joint(4.0))
+    wide = part.mesh.copy()
+    wide.apply_scale([1.05, 1.05, 1.0])
+    assert measure_neck(wide, 24.0)[0] == pytest.approx(4.2, rel=1e-6)
+
+
+def test_mesh_is_deterministic():
+    a, b = mesh_joint(reference_joint(5.5)), mesh_joint(reference_joint(5.5))
+    assert np.array_equal(a.mesh.vertices, b.mesh.vertices)
+    assert np.array_equal(a.mesh.faces, b.mesh.faces)
+
+
+def test_cli_mesh_joint_geometry_file_and_catalog(tmp_path, capsys):
+    geo = tmp_path / "joint.toml"
+    geo.write_text("[joint]\nend_diameter_mm = 14.0\nlength_mm = 20.0\nprofile = 'cosine'\n")
+    out = tmp_path / "g.3mf"
+    assert main(["mesh", "joint", "--neck", "5", "--geometry", str(geo), "--bore", "1",
+                 "-o", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["joint_mm"]["end_diameter_mm"] == 14.0 and rep["joint_mm"]["profile"] == "cosine"
+    assert rep["joint_mm"]["bore_diameter_mm"] == 1.0
+    assert rep["report"]["bbox_mm"][2] == pytest.approx(28.0, abs=1e-6)
+    geo.write_text("[joint]\nend_diamter_mm = 14.0\n")
+    assert main(["mesh", "joint", "--neck", "5", "--geometry", str(geo), "-o",
+                 str(tmp_path / "h.stl")]) == 2
+    assert "end_diamter_mm" in capsys.readouterr().err
+    catalog = tmp_path / "cat.toml"
+    catalog.write_text("[catalog]\nnecks_mm = [3.0, 6.5]\n[geometry]\nlength_mm = 24.0\n")
+    assert main(["mesh", "catalog", str(catalog), "-o", str(tmp_path / "cat")]) == 0
+    text = capsys.readouterr().out
+    assert "6.50" in text and (tmp_path / "cat" / "joint_neck_3.00mm.stl").exists()
+    summary = json.loads((tmp_path / "cat" / "catalog_report.json").read_text())
+    assert summary["ok"] and len(summary["joints"]) == 2
