@@ -28,7 +28,7 @@ from .joint import HourglassJoint, reference_joint
 from .units import MM
 
 __all__ = ["JointPart", "JointSet", "joint_set", "write_joint_set", "layout_plates",
-           "bend_joint_mesh", "preview_scene", "write_preview", "module_joints",
+           "bend_joint_mesh", "preview_scene", "tendon_paths", "write_preview", "module_joints",
            "NECK_ROUNDING", "PLATE_GAP"]
 
 #: Necks are grouped (and printed) at 0.01 mm: 20x finer than the ±0.2 mm print tolerance of
@@ -407,8 +407,29 @@ def _colour(value: float, lo: float, hi: float) -> list:
     return [int(x) for x in (1 - t) * a + t * b] + [255]
 
 
-def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: bool = False):
-    """A ``trimesh.Scene`` (m) of a solved shape: base, segments, bent joint meshes.
+def tendon_paths(robot, shape) -> dict:
+    """Polylines of the tendons through their holes for a shape, name -> ``(k, 3)`` m.
+
+    The holes are where :mod:`modten_design.model` puts them: at the tendon's radius and
+    angle on the base's top face and on the lower and top faces of every segment up to its
+    end module (taken from ``shape.frames``).
+    """
+    frames = np.asarray(shape.frames, dtype=float)
+    out = {}
+    for t in robot.tendons:
+        hole = np.array([t.radius * math.cos(t.angle), t.radius * math.sin(t.angle), 0.0])
+        pts = [hole]
+        for i in range(t.end_module + 1):
+            F = frames[i]
+            pts.append(F[:3, 3] + F[:3, :3] @ hole)
+            pts.append(F[:3, 3] + F[:3, :3] @ (hole + [0.0, 0.0, robot.modules[i].segment.length]))
+        out[t.name] = np.array(pts)
+    return out
+
+
+def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: bool = False,
+                  tendons: bool = True):
+    """A ``trimesh.Scene`` (m) of a solved shape: base, segments, bent joints, tendons.
 
     Parameters
     ----------
@@ -419,6 +440,8 @@ def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: 
         Joint mesh resolution, m (coarser than for printing: it is a picture).
     marking : bool, keyword-only
         Engrave the joints' markings (off: invisible at this scale).
+    tendons : bool, keyword-only
+        Draw the tendons as thin red tubes through their holes (:func:`tendon_paths`).
     """
     import trimesh
 
@@ -455,6 +478,14 @@ def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: 
         cyl.apply_transform(frames[i])
         cyl.visual.face_colors = [200, 200, 205, 255]
         scene.add_geometry(cyl, node_name=f"segment_{i + 1}", geom_name=f"segment_{i + 1}")
+    if tendons:
+        for name, pts in tendon_paths(robot, shape).items():
+            pieces = [trimesh.creation.cylinder(radius=0.4 * MM, segment=[a, b], sections=8)
+                      for a, b in zip(pts[:-1], pts[1:]) if np.linalg.norm(b - a) > 1e-9]
+            if pieces:
+                tube = trimesh.util.concatenate(pieces)
+                tube.visual.face_colors = [220, 30, 30, 255]
+                scene.add_geometry(tube, node_name=f"tendon_{name}", geom_name=f"tendon_{name}")
     return scene
 
 

@@ -286,7 +286,7 @@ def test_preview_glb_of_a_pose(tmp_path):
     for (lo, up), pivot in zip(_face_frames(robot, pose), pose.pivots):
         assert np.allclose(lo[:3, 3] + lo[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-12)
         assert np.allclose(up[:3, 3] - up[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-12)
-    scene = preview_scene(robot, pose)
+    scene = preview_scene(robot, pose, tendons=False)
     assert len(scene.geometry) == 1 + 2 * robot.n_modules
     # each bent joint's neck ring is centred on its pivot
     for i, pivot in enumerate(pose.pivots):
@@ -296,7 +296,7 @@ def test_preview_glb_of_a_pose(tmp_path):
                              "converged": True})()
     out = write_preview(robot, tmp_path / "pose.glb", shape=pose)
     back = trimesh.load(out["file"], file_type="glb")
-    assert len(back.geometry) == 1 + 2 * robot.n_modules
+    assert len(back.geometry) == 2 + 2 * robot.n_modules            # with the tendon T1
     assert out["max_bend_deg"] == pytest.approx(math.degrees(0.4), abs=1e-3)
     with pytest.raises(FileExistsError):
         write_preview(robot, tmp_path / "pose.glb", shape=pose)
@@ -349,7 +349,7 @@ def test_cli_mesh_set_and_preview(tmp_path, capsys):
                  "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["converged"] and summary["max_bend_deg"] > 1.0
-    assert len(trimesh.load(glb, file_type="glb").geometry) == 11
+    assert len(trimesh.load(glb, file_type="glb").geometry) == 12
     assert main(["mesh", "preview", str(robot_file), "--tension", "T9=3", "-o",
                  str(tmp_path / "x.glb")]) == 2
     assert "T9" in capsys.readouterr().err
@@ -370,6 +370,12 @@ def test_preview_of_a_solved_shape_follows_its_frames():
     for i, ((lo, up), pivot) in enumerate(zip(_face_frames(robot, shape), shape.pivots)):
         assert np.allclose(lo[:3, 3] + lo[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-9)
         assert np.allclose(up[:3, 3] - up[:3, :3] @ [0, 0, 0.012], pivot, atol=1e-9)
+    # the tendon's last hole, on the last top face, is the model's: its length across the
+    # joint gaps (hole-to-hole spans, segment spans excluded) equals shape.tendon_lengths
+    from modten_design.assembly import tendon_paths
+    pts = tendon_paths(robot, shape)["T1"]
+    gaps = sum(np.linalg.norm(pts[2 * i + 1] - pts[2 * i]) for i in range(robot.n_modules))
+    assert gaps == pytest.approx(shape.tendon_lengths["T1"], rel=1e-12)
     # the last segment's top face centre is the shape's tip
     seg = scene.geometry["segment_5"]
     top = seg.vertices[np.argmax(seg.vertices @ shape.frames[-1][:3, 2])]
