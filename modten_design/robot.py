@@ -728,6 +728,8 @@ def _fmt(x) -> str:
         return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(x, (list, tuple)):
         return "[" + ", ".join(_fmt(v) for v in x) + "]"
+    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
+        return str(int(x))
     return repr(round(float(x), 12))
 
 

@@ -1,0 +1,139 @@
+"""Robot dataclasses and the TOML format (issue 4)."""
+import math
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modten_design.errors import ParameterError
+from modten_design.robot import (JointSpec, Module, Robot, SegmentSpec, Tendon, load_robot,
+                                 robot_from_dict, save_robot, torsion_ratio)
+from modten_design.units import NMM_PER_DEG
+
+EXAMPLE = Path(str(files("modten_design.examples"))) / "modten10.toml"
+
+
+def test_example_is_the_papers_ten_module_robot():
+    r = load_robot(EXAMPLE)
+    assert r.n_modules == 10
+    np.testing.assert_allclose(r.necks * 1e3, [7] * 3 + [5] * 3 + [3.5] * 4)
+    assert r.tendon_names == ("T1", "T2", "T3", "T4")
+    np.testing.assert_allclose([math.degrees(t.angle) for t in r.tendons], [0, 90, 180, 270])
+    assert all(t.end_module == 9 for t in r.tendons)           # 1-based 10 in the file
+    # 59 mm pivot-to-pivot pitch of the release's ROS chain (12 mm + 47 mm)
+    np.testing.assert_allclose(r.pitch()[:-1], 0.059, atol=1e-15)
+    np.testing.assert_allclose(r.modules[0].joint.pivot_offset, 0.012)
+    assert math.isclose(r.bend_limit, math.radians(30))
+
+
+def small_dict(**top):
+    d = {"name": "r", "gravity": [0.0, 0.0, -9.81],
+         "defaults": {"joint_length_mm": 24.0, "segment_length_mm": 35.0,
+                      "segment_mass_g": 30.0, "segment_radius_mm": 16.0,
+                      "stiffness_nmm_per_deg": 4.0},
+         "section": [{"count": 2}, {"count": 1, "stiffness_nmm_per_deg": 2.0}],
+         "tendon": [{"name": "T1", "radius_mm": 11.0, "angle_deg": 0.0}]}
+    d.update(top)
+    return d
+
+
+def test_units_and_defaults():
+    r = robot_from_dict(small_dict())
+    np.testing.assert_allclose(r.stiffnesses(), np.array([4, 4, 2]) * NMM_PER_DEG)
+    np.testing.assert_allclose(r.torsion_stiffnesses(), r.stiffnesses() * torsion_ratio())
+    assert r.tendons[0].end_module == 2                         # default: the last module
+    assert r.modules[0].segment.mass == pytest.approx(0.030)
+    assert r.modules[0].segment.com == pytest.approx(0.0175)
+    assert np.isnan(r.necks).all()
+
+
+def test_given_stiffness_wins_over_the_neck():
+    m = Module(JointSpec(0.024, neck_diameter=0.005, stiffness=0.3),
+               SegmentSpec(0.035, 0.03, 0.016))
+    r = Robot("r", (m,), ())
+    assert r.stiffnesses()[0] == 0.3 and np.isnan(r.necks[0])
+
+
+def test_save_and_load_round_trip(tmp_path):
+    d = small_dict(obstacle=[{"kind": "sphere", "center_mm": [0, 150, 250], "radius_mm": 60},
+                             {"kind": "box", "center_mm": [1, 2, 3],
+                              "half_extents_mm": [4, 5, 6], "rotation_deg": [10, 20, 30]},
+                             {"kind": "plane", "point_mm": [0, 0, -5], "normal": [0, 0, 1]},
+                             {"kind": "capsule", "a_mm": [0, 0, 0], "b_mm": [1, 0, 0],
+                              "radius_mm": 2}])
+    r = robot_from_dict(d)
+    path = save_robot(r, tmp_path / "r.toml")
+    with pytest.raises(FileExistsError):
+        save_robot(r, path)
+    r2 = load_robot(path)
+    np.testing.assert_allclose(r2.stiffnesses(), r.stiffnesses())
+    assert r2.tendons == r.tendons
+    assert r2.gravity == r.gravity
+    for a, b in zip(r.obstacles, r2.obstacles):
+        assert a.kind == b.kind
+        for name in a.__dataclass_fields__:
+            np.testing.assert_allclose(np.asarray(getattr(a, name)),
+                                       np.asarray(getattr(b, name)), atol=1e-12)
+    ex = load_robot(EXAMPLE)
+    save_robot(ex, tmp_path / "ex.toml")
+    ex2 = load_robot(tmp_path / "ex.toml")
+    np.testing.assert_allclose(ex2.necks, ex.necks)
+
+
+def test_copies():
+    r = robot_from_dict(small_dict())
+    k = r.with_stiffnesses([0.1, 0.2, 0.3])
+    np.testing.assert_allclose(k.stiffnesses(), [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(r.stiffnesses(), np.array([4, 4, 2]) * NMM_PER_DEG)
+    n = r.with_necks([0.004, 0.005, 0.006])
+    np.testing.assert_allclose(n.necks, [0.004, 0.005, 0.006])
+    s = r.with_segment_lengths([0.03, 0.04, 0.05])
+    assert s.modules[2].segment.length == 0.05 and s.modules[2].segment.com == 0.025
+    with pytest.raises(ParameterError, match="3 values"):
+        r.with_stiffnesses([0.1, 0.2])
+
+
+@pytest.mark.parametrize("mutate,match", [
+    (lambda d: d["defaults"].update(segment_lenght_mm=1.0),
+     r"unknown key 'segment_lenght_mm' in \[defaults\].*did you mean 'segment_length_mm'"),
+    (lambda d: d["section"][1].update(nek_mm=3.0),
+     r"unknown key 'nek_mm' in \[\[section\]\] #2.*did you mean 'neck_mm'"),
+    (lambda d: d["tendon"][0].update(radius=3.0),
+     r"unknown key 'radius' in \[\[tendon\]\] #1.*did you mean 'radius_mm'"),
+    (lambda d: d.update(gravty=[0, 0, 0]),
+     r"unknown key 'gravty' in the top-level table.*did you mean 'gravity'"),
+    (lambda d: d["defaults"].pop("segment_mass_g"),
+     r"missing key 'segment_mass_g' in \[\[section\]\] #1"),
+    (lambda d: d["tendon"][0].pop("angle_deg"), r"missing key 'angle_deg' in \[\[tendon\]\]"),
+    (lambda d: d["tendon"][0].update(end_module=4),
+     r"end_module in \[\[tendon\]\] 'T1' must be within 1..3"),
+    (lambda d: d["tendon"][0].update(radius_mm="x"), r"radius_mm .* must be a number"),
+    (lambda d: d.update(obstacle=[{"kind": "cone"}]), r"kind in \[\[obstacle\]\] #1"),
+    (lambda d: d.update(obstacle=[{"kind": "sphere", "center_mm": [0, 0, 0],
+                                   "radius": 3}]),
+     r"unknown key 'radius' in \[\[obstacle\]\] #1 \(sphere\)"),
+    (lambda d: d["defaults"].update(joint_length_mm=float("nan")), r"joint_length_mm.*finite"),
+])
+def test_bad_robot_files_name_the_key_and_table(mutate, match):
+    d = small_dict()
+    mutate(d)
+    with pytest.raises(ParameterError, match=match):
+        robot_from_dict(d, source="bad.toml")
+
+
+def test_bad_file(tmp_path):
+    with pytest.raises(ParameterError, match="does not exist"):
+        load_robot(tmp_path / "none.toml")
+    p = tmp_path / "broken.toml"
+    p.write_text("name = \n")
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        load_robot(p)
+
+
+def test_tendon_past_the_last_module():
+    m = Module(JointSpec(0.024, stiffness=0.3), SegmentSpec(0.035, 0.03, 0.016))
+    with pytest.raises(ParameterError, match="past the last module"):
+        Robot("r", (m, m), (Tendon("T1", 0.011, 0.0, 2),))
+    with pytest.raises(ParameterError, match="used twice"):
+        Robot("r", (m, m), (Tendon("T1", 0.011, 0.0, 1), Tendon("T1", 0.011, 1.0, 1)))

@@ -1,0 +1,312 @@
+"""solve_shape against analytic references, invariants and bad input (issue 4)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from modten_design.errors import ConvergenceError, ParameterError
+from modten_design.model import ModelSpec, Model
+from modten_design.robot import (Capsule, JointSpec, Module, Plane, Robot, SegmentSpec, Sphere,
+                                 Box, Tendon)
+from modten_design.statics import solve_shape
+
+H, L, RSEG, RT = 0.024, 0.035, 0.016, 0.011     # the example's geometry, m
+
+
+def make_robot(n=5, k=0.3, mass=0.03, gravity=(0.0, 0.0, 0.0), angles=(0, 90, 180, 270),
+               end=None, obstacles=(), stiffness=None):
+    ks = np.broadcast_to(k if stiffness is None else stiffness, (n,))
+    mods = tuple(Module(JointSpec(H, stiffness=float(ks[i])), SegmentSpec(L, mass, RSEG))
+                 for i in range(n))
+    tendons = tuple(Tendon(f"T{j + 1}", RT, math.radians(a), n - 1 if end is None else end)
+                    for j, a in enumerate(angles))
+    return Robot("test", mods, tendons, gravity=gravity, obstacles=obstacles)
+
+
+# --------------------------------------------------------------------------- references
+@pytest.mark.parametrize("kw", [dict(), dict(twist=True), dict(planar=False)])
+def test_zero_load_is_straight(kw):
+    robot = make_robot(6)
+    s = solve_shape(robot, **kw)
+    assert s.converged and s.stable
+    np.testing.assert_allclose(s.lam, 0.0, atol=1e-14)
+    z = [H / 2 + i * (H + L) for i in range(6)]
+    np.testing.assert_allclose(s.pivots, np.column_stack([np.zeros(6), np.zeros(6), z]),
+                               atol=1e-15)
+    np.testing.assert_allclose(s.tip, [0, 0, 6 * (H + L)], atol=1e-15)
+
+
+@pytest.mark.parametrize("planar", [True, False])
+def test_one_joint_under_a_moment(planar):
+    # a moment fixed in space about +y on the only segment: k θ = M exactly
+    k, M = 0.25, 0.04
+    robot = make_robot(1, k=k)
+    s = solve_shape(robot, moments=[(0, (0.0, M, 0.0))], planar=planar)
+    assert s.planar is planar
+    np.testing.assert_allclose(s.lam[0], M / k, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.theta[0], 0.0, atol=1e-12)     # bends toward +x
+    assert "no potential" in s.stability_note
+
+
+def test_one_joint_under_a_tip_force():
+    # a force F fixed in space along +x at the tip: k θ = F (h/2 + l) cos θ
+    k, F = 0.2, 1.5
+    s = solve_shape(make_robot(1, k=k), tip_force=(F, 0.0, 0.0))
+    arm = H / 2 + L
+    theta = brentq(lambda t: k * t - F * arm * math.cos(t), 0, 1.5, xtol=1e-15)
+    np.testing.assert_allclose(s.lam[0], theta, atol=1e-12)
+
+
+def exact_uniform(k, T, r=RT, a=H / 2):
+    """Each joint of a uniform stack under one tendon: k θ = T (r cos(θ/2) + a sin(θ/2))."""
+    return brentq(lambda t: k * t - T * (r * math.cos(t / 2) + a * math.sin(t / 2)), 0, 3,
+                  xtol=1e-15)
+
+
+@pytest.mark.parametrize("planar", ["auto", False])
+@pytest.mark.parametrize("T", [0.5, 4.0, 12.0])
+def test_uniform_stack_one_tendon_matches_exact_discrete_solution(T, planar):
+    robot = make_robot(8, k=0.3, end=5)
+    s = solve_shape(robot, tensions={"T2": T}, planar=planar)
+    theta = exact_uniform(0.3, T)
+    np.testing.assert_allclose(s.lam[:6], theta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s.lam[6:], 0.0, atol=1e-12)       # beyond the anchor
+    np.testing.assert_allclose(s.theta[:6], math.pi / 2, atol=1e-9)   # toward +y
+    # the tendon's length is the sum of its spans 2(a cos(θ/2) − r sin(θ/2))
+    np.testing.assert_allclose(s.tendon_lengths["T2"],
+                               6 * 2 * (H / 2 * math.cos(theta / 2) - RT * math.sin(theta / 2)),
+                               rtol=1e-12)
+
+
+def test_mirrored_tendons_give_mirrored_shapes():
+    rng = np.random.default_rng(4)
+    robot = make_robot(6, gravity=(0.5, 0.0, -9.81), stiffness=rng.uniform(0.2, 0.5, 6))
+    for _ in range(3):
+        a, b, c = rng.uniform(0.5, 3.0, 3)
+        s1 = solve_shape(robot, tensions={"T1": a, "T2": b, "T4": c})
+        s2 = solve_shape(robot, tensions={"T1": a, "T2": c, "T4": b})    # y -> −y
+        mirror = np.array([1.0, -1.0, 1.0])
+        np.testing.assert_allclose(s2.pivots, s1.pivots * mirror, atol=1e-12)
+        np.testing.assert_allclose(s2.tip, s1.tip * mirror, atol=1e-12)
+        np.testing.assert_allclose(s2.theta, -s1.theta, atol=1e-9)
+        np.testing.assert_allclose(s2.lam, s1.lam, atol=1e-12)
+
+
+def test_two_orthogonal_small_loads_superpose():
+    robot = make_robot(6, stiffness=np.linspace(0.4, 0.2, 6))
+    eps = 0.02
+    t0 = solve_shape(robot).tip
+    d1 = solve_shape(robot, tensions={"T1": eps}).tip - t0
+    d2 = solve_shape(robot, tip_force=(0.0, eps, 0.0)).tip - t0
+    d12 = solve_shape(robot, tensions={"T1": eps}, tip_force=(0.0, eps, 0.0)).tip - t0
+    err = np.linalg.norm(d12 - d1 - d2)
+    assert np.linalg.norm(d1) > 1e-4 and np.linalg.norm(d2) > 1e-4
+    assert err < 1e-3 * (np.linalg.norm(d1) + np.linalg.norm(d2))
+    # and the mismatch is second order: halving the loads quarters it
+    h1 = solve_shape(robot, tensions={"T1": eps / 2}).tip - t0
+    h2 = solve_shape(robot, tip_force=(0.0, eps / 2, 0.0)).tip - t0
+    h12 = solve_shape(robot, tensions={"T1": eps / 2}, tip_force=(0.0, eps / 2, 0.0)).tip - t0
+    np.testing.assert_allclose(np.linalg.norm(h12 - h1 - h2) / err, 0.25, rtol=0.05)
+
+
+def test_planar_and_3d_agree():
+    robot = make_robot(7, gravity=(-9.81, 0.0, 0.0), stiffness=np.linspace(0.5, 0.2, 7))
+    a = solve_shape(robot, tensions={"T1": 3.0})
+    b = solve_shape(robot, tensions={"T1": 3.0}, planar=False)
+    c = solve_shape(robot, tensions={"T1": 3.0}, planar=False, twist=True)
+    assert a.planar and not b.planar
+    for s in (b, c):
+        np.testing.assert_allclose(s.pivots, a.pivots, atol=1e-12)
+        np.testing.assert_allclose(s.lam, a.lam, atol=1e-10)
+    np.testing.assert_allclose(c.twist, 0.0, atol=1e-10)
+
+
+def test_warm_start_gives_the_same_shape():
+    robot = make_robot(10, gravity=(0.0, -9.81, 0.0))
+    cold = solve_shape(robot, tensions={"T1": 2.0, "T2": 1.0})
+    warm = solve_shape(robot, tensions={"T1": 2.1, "T2": 1.0}, q0=cold)
+    again = solve_shape(robot, tensions={"T1": 2.1, "T2": 1.0})
+    np.testing.assert_allclose(warm.pivots, again.pivots, atol=1e-12)
+    assert warm.iterations < again.iterations
+
+
+def test_stability_flags_a_buckled_upright_robot():
+    # heavy segments standing up: straight is an equilibrium but unstable; hanging is stable
+    up = solve_shape(make_robot(10, k=0.2, gravity=(0, 0, -9.81)))
+    down = solve_shape(make_robot(10, k=0.2, gravity=(0, 0, 9.81)))
+    np.testing.assert_allclose(up.lam, 0.0, atol=1e-14)
+    assert up.stable is False and up.min_eigenvalue < 0
+    assert any("unstable" in w for w in up.warnings)
+    assert down.stable is True and down.min_eigenvalue > 0
+
+
+# --------------------------------------------------------------------------- model internals
+@pytest.mark.parametrize("twist,planar", [(False, False), (True, False), (False, True)])
+def test_model_jacobian_matches_finite_differences(twist, planar):
+    robot = make_robot(4, gravity=(0.3, 0.0, -9.81), stiffness=[0.3, 0.2, 0.4, 0.25])
+    spec = ModelSpec(4, (3, 3, 3, 3), (), (2,), (1,), twist, planar)
+    model = Model(spec)
+    py = 0.0 if planar else -0.2
+    p = model.params(robot, tensions={"T1": 2.0, "T2": 0.0 if planar else 1.0},
+                     tip_force=(0.1, 0.0 if planar else 0.2, -0.3),
+                     forces=[(2, np.array([0.3, 0.0, 0.5]), np.array([0.01, 0.0, 0.02]))],
+                     moments=[(1, np.array([0.0, 0.02, 0.0]) + [0.01 * (not planar), 0,
+                                                                  py * 0.1])],
+                     planar_axis=(0.0, 1.0, 0.0))
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=model.q_size) * 0.4
+    J = model.jacobian(q, p).full()
+    Jfd = np.zeros_like(J)
+    for j in range(model.q_size):
+        dq = np.zeros(model.q_size)
+        dq[j] = 1e-6
+        Jfd[:, j] = (model.residual(q + dq, p).full().ravel()
+                     - model.residual(q - dq, p).full().ravel()) / 2e-6
+    np.testing.assert_allclose(J, Jfd, atol=1e-8)
+    # without moments the residual is the gradient of the energy (finite differences)
+    model2 = Model(ModelSpec(4, (3, 3, 3, 3), (), (2,), (), twist, planar))
+    p2 = model2.params(robot, tensions={"T1": 2.0}, tip_force=(0.1, 0.0, -0.3),
+                       forces=[(2, np.array([0.3, 0.0, 0.5]), np.array([0.01, 0.0, 0.02]))],
+                       planar_axis=(0.0, 1.0, 0.0))
+    r = model2.residual(q, p2).full().ravel()
+    gfd = np.array([(float(model2.energy(q + e, p2)) - float(model2.energy(q - e, p2))) / 2e-6
+                    for e in np.eye(model2.q_size) * 1e-6])
+    np.testing.assert_allclose(r, gfd, atol=1e-8)
+    Jh = model2.jacobian(q, p2).full()
+    np.testing.assert_allclose(Jh, Jh.T, atol=1e-12)                 # a Hessian
+
+
+def test_rotation_parametrisation_matches_the_modten_convention():
+    # tilt vector (ωx, ωy): λ = |ω|, θ = atan2(−ωx, ωy)
+    robot = make_robot(1)
+    spec = ModelSpec(1, (0, 0, 0, 0))
+    model = Model(spec)
+    p = model.params(robot)
+    for wx, wy in [(0.3, 0.0), (0.0, 0.3), (-0.2, 0.1), (0.1, -0.4)]:
+        d = model.forward(np.array([wx, wy]), p)[6].full().ravel()
+        lam, th = math.hypot(wx, wy), math.atan2(-wx, wy)
+        np.testing.assert_allclose(d, [math.sin(lam) * math.cos(th),
+                                       math.sin(lam) * math.sin(th), math.cos(lam)],
+                                   atol=1e-15)
+
+
+# --------------------------------------------------------------------------- slack, contact
+def test_antagonistic_pair_under_displacement_control_leaves_the_slack_one_at_zero():
+    # a tip force bends the stack toward +x; both tendons are held at their straight length:
+    # T3 (−x) is stretched and carries the load, T1 (+x) goes slack with exactly zero tension
+    robot = make_robot(6)
+    s = solve_shape(robot, pulls={"T1": 0.0, "T3": 0.0}, tip_force=(1.0, 0.0, 0.0))
+    assert s.tensions["T1"] == 0.0
+    assert s.slacks["T1"] > 1e-4
+    assert s.tensions["T3"] > 1.0 and s.slacks["T3"] == 0.0
+    np.testing.assert_allclose(s.tendon_lengths["T3"], 6 * H, atol=1e-12)  # held length
+    # the same shape under force control with the reported tension
+    f = solve_shape(robot, tensions={"T3": s.tensions["T3"]}, tip_force=(1.0, 0.0, 0.0))
+    np.testing.assert_allclose(f.pivots, s.pivots, atol=1e-10)
+
+
+def test_pull_gives_the_length_and_matches_force_control():
+    robot = make_robot(6)
+    s = solve_shape(robot, pulls={"T1": 0.004, "T2": 0.0})
+    np.testing.assert_allclose(s.tendon_lengths["T1"], 6 * H - 0.004, atol=1e-12)
+    assert s.tensions["T1"] > 0 and s.tensions["T2"] == 0.0
+    f = solve_shape(robot, tensions={"T1": s.tensions["T1"]})
+    np.testing.assert_allclose(f.lam, s.lam, atol=1e-10)
+    np.testing.assert_allclose(f.lam, exact_uniform(0.3, s.tensions["T1"]), atol=1e-9)
+
+
+def test_elastic_tendon_stretches_by_tension_over_stiffness():
+    base = make_robot(6)
+    ka = 2000.0      # N/m
+    t1 = Tendon("T1", RT, 0.0, 5, stiffness=ka)
+    robot = base.with_(tendons=(t1,) + base.tendons[1:])
+    s = solve_shape(robot, pulls={"T1": 0.004})
+    T = s.tensions["T1"]
+    np.testing.assert_allclose(s.tendon_lengths["T1"], 6 * H - 0.004 + T / ka, atol=1e-12)
+    stiff = solve_shape(base, pulls={"T1": 0.004})
+    assert 0 < T < stiff.tensions["T1"]
+
+
+def test_sphere_obstacle_is_not_penetrated_and_its_force_balances():
+    sphere = Sphere((0.21, 0.0, 0.17), 0.05)
+    robot = make_robot(8, obstacles=(sphere,))
+    free = solve_shape(robot, tensions={"T1": 6.0}, contact=False)
+    gap_free = [np.linalg.norm(_closest(free, i, sphere.center) - sphere.center)
+                - sphere.radius - RSEG for i in range(8)]
+    assert min(gap_free) < -0.005            # without contact the robot would pass through
+    s = solve_shape(robot, tensions={"T1": 6.0})
+    assert s.contacts
+    for i in range(8):
+        gap = np.linalg.norm(_closest(s, i, sphere.center) - sphere.center) - sphere.radius \
+            - RSEG
+        assert gap > -1e-9
+    for c in s.contacts:
+        assert abs(c.gap) < 1e-9 and c.magnitude > 0
+        np.testing.assert_allclose(np.linalg.norm(c.point - np.asarray(sphere.center)),
+                                   sphere.radius, atol=1e-9)
+    # the reported contact forces, applied as forces fixed in space, hold the same shape
+    loads = []
+    for c in s.contacts:
+        F = s.frames[c.module]
+        local = F[:3, :3].T @ (c.point - F[:3, 3])
+        loads.append((c.module, c.force, local))
+    loads.sort(key=lambda x: x[0])
+    same = solve_shape(robot, tensions={"T1": 6.0}, forces=loads, contact=False, q0=s)
+    np.testing.assert_allclose(same.pivots, s.pivots, atol=1e-10)
+    assert s.stable
+
+
+def _closest(shape, i, c):
+    a, b = shape.frames[i][:3, 3], shape.tops[i]
+    d = b - a
+    t = np.clip(np.dot(np.asarray(c) - a, d) / np.dot(d, d), 0, 1)
+    return a + t * d
+
+
+@pytest.mark.parametrize("obstacle", [
+    Plane((0.0, 0.0, 0.0), (-1.0, 0.0, 0.0)),
+    Box((0.20, 0.0, 0.25), (0.05, 0.05, 0.05)),
+    Capsule((0.13, -0.1, 0.22), (0.13, 0.1, 0.22), 0.02),
+])
+def test_other_obstacles_block_the_robot(obstacle):
+    if obstacle.kind == "plane":      # a wall at x = 0.04 m
+        obstacle = Plane((0.04, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    robot = make_robot(8, obstacles=(obstacle,))
+    s = solve_shape(robot, tensions={"T1": 6.0})
+    free = solve_shape(robot, tensions={"T1": 6.0}, contact=False)
+    assert s.contacts
+    assert np.linalg.norm(s.tip - free.tip) > 0.01
+    assert not any("penetration" in w for w in s.warnings)
+
+
+# --------------------------------------------------------------------------- bad input
+def test_bad_inputs():
+    robot = make_robot(4)
+    with pytest.raises(ParameterError, match="unknown tendon 'T9'"):
+        solve_shape(robot, tensions={"T9": 1.0})
+    with pytest.raises(ParameterError, match="tensions.*>= 0"):
+        solve_shape(robot, tensions={"T1": -1.0})
+    with pytest.raises(ParameterError, match="pulls.*>= 0"):
+        solve_shape(robot, pulls={"T1": -0.001})
+    for bad in (math.nan, math.inf):
+        with pytest.raises(ParameterError, match="finite"):
+            solve_shape(robot, tensions={"T1": bad})
+    with pytest.raises(ParameterError, match="tip_force"):
+        solve_shape(robot, tip_force=(0.0, math.nan, 0.0))
+    with pytest.raises(ParameterError, match="both a tension and a pull"):
+        solve_shape(robot, tensions={"T1": 1.0}, pulls={"T1": 0.001})
+    with pytest.raises(ParameterError, match="module"):
+        solve_shape(robot, forces=[(4, (1.0, 0, 0))])
+    with pytest.raises(ParameterError, match="past the last module"):
+        Robot("r", robot.modules, (Tendon("T1", RT, 0.0, 4),))
+    with pytest.raises(ParameterError, match="planar"):
+        solve_shape(robot, tensions={"T1": 1.0, "T2": 1.0}, planar=True)
+
+
+def test_impossible_load_raises_convergence_error():
+    # a pull longer than all the joint gaps together: no shape can shorten the tendon so much
+    robot = make_robot(4)
+    with pytest.raises(ConvergenceError, match="residual") as info:
+        solve_shape(robot, pulls={"T1": 0.2})
+    assert info.value.residual > 1e-6
