@@ -303,7 +303,6 @@ def _build_manifold(joint: HourglassJoint, tol: float, marking: bool, depth: flo
         # Let each tab reach a little into the body (continuing its flanks) so that the union
         # is a clean overlap rather than two coplanar faces; that part lies inside the body, so
         # the volume outside it is exactly the trapezoidal prism.
-        corner = math.hypot(rw / 2, dp / 2)
         eps = 0.0
         for trial in (0.2, 0.05, 0.01):
             z_in = trial
@@ -312,7 +311,6 @@ def _build_manifold(joint: HourglassJoint, tol: float, marking: bool, depth: flo
             if math.hypot(w_in / 2, dp / 2) < r_in and trial < 0.5 * L:
                 eps = trial
                 break
-        del corner
         w_eps = rw - (tw - rw) * eps / h
         for base, sign in ((0.0, -1.0), (L, 1.0)):
             verts = []
@@ -414,7 +412,7 @@ def mesh_joint(joint: HourglassJoint, *, chord_tolerance: float = DEFAULT_CHORD_
     vertices = np.asarray(out.vert_properties, dtype=float)[:, :3]
     faces = np.asarray(out.tri_verts, dtype=np.int64)
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
-    if solid.decompose().__len__() != 1:
+    if len(solid.decompose()) != 1:
         raise GeometryError("the joint solid is not a single body (a bug: please report)")
     return JointMesh(joint=joint, mesh=mesh, chord_tolerance=tol, circular_segments=n,
                      meridian_points=m, marking=text, marking_depth=depth,

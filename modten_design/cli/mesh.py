@@ -111,7 +111,8 @@ def _check_kwargs(args) -> dict:
 def _mesh_kwargs(args) -> dict:
     if not (math.isfinite(args.chord_tol) and args.chord_tol > 0):
         raise ParameterError(f"--chord-tol must be > 0 mm, got {args.chord_tol}")
-    return dict(chord_tolerance=args.chord_tol * MM, marking=not args.no_marking)
+    return dict(chord_tolerance=args.chord_tol * MM,
+                marking=not getattr(args, "no_marking", False))
 
 
 def _output_path(path: str) -> Path:
@@ -193,9 +194,7 @@ def _run_set(args) -> int:
         from ._common import parse_vector
         plate = tuple(v * MM for v in parse_vector(args.plate, "--plate", n=2))
     result = write_joint_set(args.robot, args.output, fmt=args.format, plate=plate,
-                             chord_tolerance=args.chord_tol * MM,
-                             marking=not args.no_marking, force=args.force,
-                             **_check_kwargs(args))
+                             force=args.force, **_mesh_kwargs(args), **_check_kwargs(args))
     if args.json:
         print_json(result.to_dict())
     else:
@@ -210,7 +209,7 @@ def _run_preview(args) -> int:
     tensions = parse_assignments(args.tension, "--tension")
     result = write_preview(args.robot, args.output, tensions=tensions,
                            gravity=not args.no_gravity, force=args.force,
-                           chord_tolerance=args.chord_tol * MM)
+                           chord_tolerance=_mesh_kwargs(args)["chord_tolerance"])
     if args.json:
         print_json(result)
     else:
