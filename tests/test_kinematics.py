@@ -358,17 +358,62 @@ def test_read_measured_angles_missing_file(tmp_path):
     assert "nope.csv" in str(info.value)
 
 
-@pytest.mark.skipif(not (files("modten_design.examples") / "measured_curl.csv").is_file(),
-                    reason="TEMPORARY until examples/modten10.toml exists to generate it")
+EXAMPLE = files("modten_design.examples") / "measured_curl.csv"
+
+
 def test_bundled_example_is_labelled_synthetic():
-    path = files("modten_design.examples") / "measured_curl.csv"
-    text = path.read_text()
+    text = EXAMPLE.read_text()
     header = [ln for ln in text.splitlines() if ln.startswith("#")]
-    assert any("SYNTHETIC" in ln for ln in header)
-    assert any("python" in ln or "modten" in ln for ln in header)   # the command that made it
-    m = read_measured_angles(path)
-    assert m.n_joints == 10 and m.n_poses >= 1
-    assert np.all(m.lam >= 0)
+    assert "SYNTHETIC" in header[0] and "NOT A MEASUREMENT" in header[0]
+    assert any("_make_example_curl" in ln for ln in header)   # the command that made it
+    m = read_measured_angles(EXAMPLE)
+    assert m.poses == ("T1_2N", "T1_4N") and m.n_joints == 10
+
+
+def test_bundled_example_is_a_noisy_prediction_of_the_bundled_robot():
+    # The example is the predicted curl of examples/modten10.toml (published-trend stiffnesses)
+    # plus 2° per axis direction noise (2.8° RMS); its direction RMSE against the noise-free
+    # prediction must be near that, and it must regenerate exactly from its header's command.
+    from modten_design.kinematics import (_EXAMPLE_LOADS, _example_robot, _make_example_curl,
+                                          compare_shape)
+    from modten_design.statics import solve_shape
+    robot = _example_robot()
+    m = read_measured_angles(EXAMPLE)
+    errors = []
+    for label, tensions in _EXAMPLE_LOADS.items():
+        shape = solve_shape(robot, tensions=tensions)
+        assert np.all(shape.lam < robot.bend_limit)
+        cmp = compare_shape(robot, shape, *m.pose(label))
+        errors.append(cmp.direction_error)
+        assert 0.003 < cmp.rmse < 3 * PAPER_RMSE_FREE
+    rms = math.sqrt(np.mean(np.concatenate(errors) ** 2))
+    assert 1.5 * DEG < rms < 4.5 * DEG, math.degrees(rms)
+
+
+def test_bundled_example_regenerates_exactly(tmp_path):
+    from modten_design.kinematics import _EXAMPLE_COMMAND, _make_example_curl
+    fresh = read_measured_angles(_make_example_curl(tmp_path / "curl.csv"))
+    bundled = read_measured_angles(EXAMPLE)
+    hint = f"examples/measured_curl.csv is stale: regenerate it with {_EXAMPLE_COMMAND}"
+    np.testing.assert_allclose(fresh.theta, bundled.theta, atol=2e-4 * DEG, err_msg=hint)
+    np.testing.assert_allclose(fresh.lam, bundled.lam, atol=2e-4 * DEG, err_msg=hint)
+
+
+def test_joint_noise_to_shape_rmse():
+    # How per-joint direction errors add up over the 10-module robot (the T1 = 2 N curl):
+    # independent noise of σ per tangent axis gives a whole-robot RMSE of about 12.3 mm per
+    # degree of σ (mean over seeds 0-49: 24.7 mm at σ = 2°, 50.9 mm at σ = 4.17° = 5.9°/√2,
+    # the paper's joint-model figure).  So the paper's 25.5 mm free-curl RMSE corresponds to ≈ 2.8° direction RMS per
+    # joint if the joints err independently, or to ≈ 5° if its RMSE is per coordinate (/√3).
+    from modten_design.kinematics import _example_robot, compare_shape
+    from modten_design.statics import solve_shape
+    robot = _example_robot()
+    shape = solve_shape(robot, tensions={"T1": 2.0})
+    for sigma_deg, expected_mm in ((2.0, 24.7), (5.9 / math.sqrt(2), 50.9)):
+        rmse = [compare_shape(robot, shape, *perturb_angles(shape.theta, shape.lam,
+                                                             sigma_deg * DEG, seed=s)).rmse
+                for s in range(50)]
+        np.testing.assert_allclose(np.mean(rmse) * 1e3, expected_mm, rtol=0.01)
 
 
 # ------------------------------------------------------------------------------------------
@@ -531,3 +576,37 @@ def test_synthesize_measurement_without_noise_is_the_prediction():
                                atol=1e-12)
     with pytest.raises(ParameterError, match="loads must be a non-empty dict"):
         synthesize_measurement(robot, {})
+
+
+def test_gravity_azimuth_is_the_papers_roll_pitch_direction():
+    # Independent derivation from the paper's text (§Data collection): roll φ = atan2(r_y, r_z),
+    # pitch ψ = atan2(-r_x, sqrt(r_y² + r_z²)), radial direction
+    # u = (sin ψ cos φ, sin φ, cos ψ cos φ) from the pivot toward the tilted segment; θ is its
+    # azimuth from North (+Y) toward West (+X), i.e. atan2(u_x, u_y), and λ = acos(u_z).
+    rng = np.random.default_rng(17)
+    a_b = rng.normal(size=(400, 3))
+    a_b[:, 2] = -np.abs(a_b[:, 2]) - 0.05            # r_z > 0: the upper hemisphere
+    r = a_b * np.array([1.0, -1.0, -1.0])
+    r /= np.linalg.norm(r, axis=1, keepdims=True)
+    phi = np.arctan2(r[:, 1], r[:, 2])
+    psi = np.arctan2(-r[:, 0], np.hypot(r[:, 1], r[:, 2]))
+    u = np.stack([np.sin(psi) * np.cos(phi), np.sin(phi), np.cos(psi) * np.cos(phi)], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-14)
+    theta, lam = gravity_to_angles(a_b)
+    np.testing.assert_allclose(theta, np.arctan2(u[:, 0], u[:, 1]), atol=1e-12)
+    np.testing.assert_allclose(lam, np.arccos(u[:, 2]), atol=1e-7)
+
+
+def test_gravity_to_angles_inverts_on_the_upper_hemisphere():
+    # invert the formula by hand: r_z = cos λ, r_y = ρ cos θ, r_x = -ρ sin θ / cos λ with ρ
+    # from r_x² + r_y² = sin² λ; then gravity_to_angles must give (θ, λ) back
+    rng = np.random.default_rng(23)
+    theta = rng.uniform(-math.pi, math.pi, 300)
+    lam = rng.uniform(0.0, 80 * DEG, 300)
+    rho = np.sin(lam) / np.sqrt(np.cos(theta) ** 2 + np.sin(theta) ** 2 / np.cos(lam) ** 2)
+    r = np.stack([-rho * np.sin(theta) / np.cos(lam), rho * np.cos(theta), np.cos(lam)], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(r, axis=1), 1.0, atol=1e-12)
+    a_b = G * r * np.array([1.0, -1.0, -1.0])
+    th, la = gravity_to_angles(a_b)
+    np.testing.assert_allclose(la, lam, atol=1e-7)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (th - theta))), 0.0, atol=1e-9)
