@@ -305,6 +305,17 @@ def gravity_to_angles(accel_body):
     ParameterError
         For a zero, non-finite or wrongly shaped ``accel_body``.
 
+    Notes
+    -----
+    The paper derives θ from the roll φ = atan2(r_y, r_z) and pitch
+    ψ = atan2(−r_x, √(r_y² + r_z²)) of gravity: the unit vector
+    u = (sin ψ cos φ, sin φ, cos ψ cos φ), which it says points from the pivot toward the
+    tilted segment, has θ = atan2(u_x, u_y) (from +Y toward +X) and λ = acos(u_z) (tested).
+    Read literally, d(θ, λ) = (u_y, u_x, u_z): the X and Y components swap, a reflection of
+    the world frame's handedness.  The release trains on these labels and its ROS node uses
+    them as d in each segment's frame, so this package does the same; azimuths compared with
+    a right-handed world model may need θ ↦ π/2 − θ (λ and planar-curl RMSEs are unaffected).
+
     Examples
     --------
     >>> th, la = gravity_to_angles([-0.5, 0.0, -math.sqrt(3) / 2])
@@ -592,7 +603,7 @@ _OPTIONAL_COLUMNS = ("pose",)
 def _data_lines(path: Path):
     """(line number, text) of non-blank, non-comment lines."""
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")   # tolerate a spreadsheet's BOM
     except FileNotFoundError:
         raise DataError("file not found", path=path) from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -610,3 +610,10 @@ def test_gravity_to_angles_inverts_on_the_upper_hemisphere():
     th, la = gravity_to_angles(a_b)
     np.testing.assert_allclose(la, lam, atol=1e-7)
     np.testing.assert_allclose(np.angle(np.exp(1j * (th - theta))), 0.0, atol=1e-9)
+
+
+def test_read_measured_angles_tolerates_bom_and_crlf(tmp_path):
+    path = tmp_path / "excel.csv"
+    path.write_bytes("\ufeffjoint,theta_deg,lambda_deg\r\n1,10,2\r\n2,20,3\r\n".encode("utf-8"))
+    m = read_measured_angles(path)
+    np.testing.assert_allclose(np.degrees(m.theta), [[10.0, 20.0]], atol=1e-12)
