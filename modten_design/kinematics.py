@@ -42,7 +42,7 @@ __all__ = [
     "PAPER_RMSE_FREE", "PAPER_RMSE_OBSTRUCTED",
     "direction", "angles_from_direction", "minimal_rotation", "tilt_rotation",
     "gravity_to_angles",
-    "TfFrame", "ros_tf_chain",
+    "TfFrame", "ros_tf_chain", "ros_world_from_base",
     "StackFrames", "joint_coordinates", "robot_frames",
     "MeasuredAngles", "read_measured_angles", "write_measured_angles", "perturb_angles",
     "synthesize_measurement", "PAPER_DIRECTION_RMSE",
@@ -59,6 +59,7 @@ ROS_PLATFORM_Z_OFFSET = 0.047
 ROS_WORLD_FROM_COIL0 = np.array([[0.0, 0.0, -1.0],
                                  [0.0, 1.0, 0.0],
                                  [1.0, 0.0, 0.0]])
+ROS_WORLD_FROM_COIL0.setflags(write=False)
 
 #: Whole-robot position RMSE of the paper's pose estimator against motion capture, m: scenario 1,
 #: free planar curl under one tendon (paper, caption of the pose-estimation figure: 0.025483 m).
@@ -438,6 +439,39 @@ def ros_tf_chain(theta, lam, coil_radius: float = ROS_COIL_RADIUS,
                      _homogeneous(R=R[i], t=float(coil_radius) * d[i]), world)
         world = push(f"platform_{i + 1}", f"coil_{i + 1}", up, world)
     return tuple(frames)
+
+
+def ros_world_from_base(base_segment_length: float = ROS_PLATFORM_Z_OFFSET - ROS_COIL_RADIUS
+                        ) -> np.ndarray:
+    """Where this package's base frame sits in the ROS node's world frame.
+
+    The statics model puts the base's top face at the origin with the axis +z, and pivot 0
+    half a joint above it; the ROS chain puts coil_0 (the base's lower face, if the base is a
+    segment like the others) at the world origin and platform_0 = pivot 0 a segment plus half
+    a joint above it.  So world ← base = (world ← coil_0) · Trans(0, 0, base_segment_length).
+
+    Parameters
+    ----------
+    base_segment_length : float
+        Length of the base segment, m (default 47 − 12 = 35 mm, the robot's segments).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        Homogeneous transform world ← base; apply it to points from :func:`robot_frames` or
+        :func:`modten_design.statics.solve_shape` to draw them in the ROS node's world frame.
+
+    Examples
+    --------
+    >>> (ros_world_from_base() @ [0.0, 0.0, 0.012, 1.0])[:3].round(12)   # pivot 0 = platform_0
+    array([-0.047,  0.   ,  0.   ])
+    """
+    if not (isinstance(base_segment_length, (int, float, np.floating))
+            and math.isfinite(base_segment_length)):
+        raise ParameterError(f"base_segment_length must be a finite length in m, got "
+                             f"{base_segment_length!r}")
+    return _homogeneous(R=ROS_WORLD_FROM_COIL0, t=ROS_WORLD_FROM_COIL0 @ [0.0, 0.0,
+                                                                        base_segment_length])
 
 
 # --------------------------------------------------------------------------------------------

@@ -470,26 +470,18 @@ def _robot(n, joint_length=0.024, segment_length=0.035, tendons=True):
     return Robot("test", (module,) * n, tendon, gravity=(0.0, 0.0, -9.81))
 
 
-@pytest.mark.parametrize("joint_length, segment_length", [(0.024, 0.035), (0.030, 0.050)])
-def test_model_frames_equal_the_ros_chain(joint_length, segment_length):
-    # joint 24 mm + segment 35 mm: pivot -> next lower face 12 mm (= coil_radius), lower face
-    # -> next pivot 35 + 12 = 47 mm (= platform_z_offset).  The model's base top face sits
-    # 35 mm above coil_0 (platform_0 = pivot 0 is 12 mm above the base top face), so
-    # world <- base = (world <- coil_0) · Trans(0, 0, segment_length).
-    from modten_design.kinematics import robot_frames
-    rng = np.random.default_rng(21)
-    n = 6
-    theta = rng.uniform(-math.pi, math.pi, n)
-    lam = rng.uniform(0.0, 35 * DEG, n)
-    lam[2] = 0.0                                                   # a straight joint too
-    robot = _robot(n, joint_length, segment_length)
+def _assert_model_equals_ros(robot, theta, lam, joint_length, segment_length, **ros_kwargs):
+    from modten_design.kinematics import robot_frames, ros_world_from_base
+    n = len(theta)
     stack = robot_frames(robot, theta, lam)
-    ros = {f.name: f for f in ros_tf_chain(theta, lam, coil_radius=joint_length / 2,
-                                           platform_z_offset=joint_length / 2 + segment_length)}
-    world_from_base = ros["coil_0"].world @ np.array([[1, 0, 0, 0], [0, 1, 0, 0],
-                                                      [0, 0, 1, segment_length], [0, 0, 0, 1]])
+    ros = {f.name: f for f in ros_tf_chain(theta, lam, **ros_kwargs)}
+    world_from_base = ros_world_from_base(segment_length)
+    # the fixed transform is coil_0's frame shifted one segment along its axis
+    np.testing.assert_allclose(world_from_base[:3, :3], ros["coil_0"].world[:3, :3], atol=0)
+    np.testing.assert_allclose(world_from_base[:3, 3], [-segment_length, 0, 0], atol=1e-15)
     R0, t0 = world_from_base[:3, :3], world_from_base[:3, 3]
     for i in range(n):
+        # pivot i = platform_i; segment i's lower-face frame = coil_{i+1} (rotation and origin)
         np.testing.assert_allclose(R0 @ stack.pivots[i] + t0, ros[f"platform_{i}"].origin,
                                    atol=1e-12)
         np.testing.assert_allclose(world_from_base @ stack.frames[i],
@@ -500,6 +492,29 @@ def test_model_frames_equal_the_ros_chain(joint_length, segment_length):
     # and the next pivot beyond the tip is the chain's last platform
     np.testing.assert_allclose(R0 @ (stack.tip + stack.frames[-1][:3, 2] * joint_length / 2)
                                + t0, ros[f"platform_{n}"].origin, atol=1e-12)
+
+
+def test_model_frames_equal_the_ros_chain_for_the_bundled_robot():
+    # examples/modten10.toml: joint 24 mm + segment 35 mm.  Pivot -> next lower face 12 mm
+    # (= ROS coil_radius), lower face -> next pivot 35 + 12 = 47 mm (= platform_z_offset):
+    # the ROS node's default chain and the statics model give the same frames.
+    from modten_design.robot import load_robot
+    robot = load_robot(files("modten_design.examples") / "modten10.toml")
+    assert {m.joint.length for m in robot.modules} == {0.024}
+    assert {m.segment.length for m in robot.modules} == {0.035}
+    rng = np.random.default_rng(21)
+    theta = rng.uniform(-math.pi, math.pi, 10)
+    lam = rng.uniform(0.0, 35 * DEG, 10)
+    lam[2] = 0.0                                                   # a straight joint too
+    _assert_model_equals_ros(robot, theta, lam, 0.024, 0.035)      # ROS defaults
+
+
+def test_model_frames_equal_the_ros_chain_for_other_lengths():
+    rng = np.random.default_rng(22)
+    theta = rng.uniform(-math.pi, math.pi, 6)
+    lam = rng.uniform(0.0, 60 * DEG, 6)
+    _assert_model_equals_ros(_robot(6, 0.030, 0.050), theta, lam, 0.030, 0.050,
+                             coil_radius=0.015, platform_z_offset=0.065)
 
 
 def test_robot_frames_reproduce_a_solved_shape():
