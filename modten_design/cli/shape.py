@@ -1,0 +1,90 @@
+"""``modten shape``: the static shape of a robot under tendon and external loads."""
+from __future__ import annotations
+
+import math
+
+from ..units import DEG, MM
+from ._common import (RawDefaultsFormatter, check_writable, parse_assignments, parse_vector,
+                      print_json)
+
+EXAMPLE = """example:
+  modten shape examples/modten10.toml --tension T1=4 --plot shape.png
+  modten shape examples/modten10.toml --pull T1=3 --pull T3=0 --tip-force 0,0.5,0 --json
+"""
+
+
+def register(sub):
+    p = sub.add_parser(
+        "shape", help="predict the static shape under tendon tensions or pulls",
+        formatter_class=RawDefaultsFormatter, epilog=EXAMPLE,
+        description="Solve the static equilibrium of a robot file (the ModTen pivot model: "
+                    "joints bend about their centres; frictionless tendons; gravity; contact "
+                    "with the file's obstacles).  Prints per-joint angles (θ azimuth, λ "
+                    "colatitude, deg), pivots and tip (mm) and tendon tensions (N).")
+    p.add_argument("robot", metavar="ROBOT.toml", help="robot file")
+    p.add_argument("--tension", action="append", metavar="NAME=N", default=[],
+                   help="tendon tension in N (force control); repeat per tendon")
+    p.add_argument("--pull", action="append", metavar="NAME=MM", default=[],
+                   help="tendon pull-in in mm from the straight taut state (displacement "
+                        "control: the tension is found, 0 when slack); repeat per tendon")
+    p.add_argument("--tip-force", metavar="FX,FY,FZ",
+                   help="force on the tip, N, fixed in the base frame (write "
+                        "'--tip-force=-1,0,0' when the first value is negative)")
+    p.add_argument("--no-gravity", action="store_true", help="ignore the file's gravity")
+    p.add_argument("--no-contact", action="store_true", help="ignore the file's obstacles")
+    p.add_argument("--twist", action="store_true",
+                   help="model joint twist with the torsion stiffness (default: no twist, as "
+                        "the paper)")
+    p.add_argument("--plot", metavar="PNG", help="write a picture of the shape")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--force", action="store_true", help="overwrite the plot file")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from ..robot import load_robot
+    from ..statics import solve_shape
+
+    if args.plot:
+        check_writable(args.plot, args.force)
+    robot = load_robot(args.robot)
+    tensions = parse_assignments(args.tension, "--tension")
+    pulls = {k: v * MM for k, v in parse_assignments(args.pull, "--pull").items()}
+    tip = parse_vector(args.tip_force, "--tip-force") if args.tip_force else None
+    shape = solve_shape(robot, tensions=tensions or None, pulls=pulls or None,
+                        gravity=not args.no_gravity, tip_force=tip,
+                        contact=not args.no_contact, twist=args.twist)
+    if args.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from ..plotting.shape import plot_shape
+        ax = plot_shape(robot, shape)
+        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+    if args.json:
+        print_json(shape.to_dict())
+        return 0
+    print(f"{robot.name}: {'planar' if shape.planar else '3D'} solve, "
+          f"{shape.iterations} Newton iterations, residual {shape.residual:.1e}, "
+          f"{'stable' if shape.stable else 'UNSTABLE'}")
+    print(f"{'joint':>5} {'theta_deg':>10} {'lambda_deg':>10} {'x_mm':>9} {'y_mm':>9} "
+          f"{'z_mm':>9}")
+    for i in range(shape.n_modules):
+        th = shape.theta[i] / DEG if shape.lam[i] > 1e-12 else 0.0
+        x, y, z = shape.pivots[i] / MM
+        print(f"{i + 1:>5} {th:>10.3f} {shape.lam[i] / DEG:>10.3f} {x:>9.2f} {y:>9.2f} "
+              f"{z:>9.2f}")
+    x, y, z = shape.tip / MM
+    print(f"{'tip':>5} {'':>10} {'':>10} {x:>9.2f} {y:>9.2f} {z:>9.2f}")
+    print("tensions: " + ", ".join(f"{k} {v:.4g} N" for k, v in shape.tensions.items()))
+    for c in shape.contacts:
+        print(f"contact: module {c.module + 1} on obstacle {c.obstacle + 1}, "
+              f"{c.magnitude:.4g} N")
+    for w in shape.warnings:
+        print(f"warning: {w}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    if not math.isfinite(shape.residual):
+        return 1
+    return 0

@@ -1,0 +1,141 @@
+"""MJCF/URDF exports parsed back, and the shape/export CLIs (issue 4, issue 7 item 4)."""
+import json
+import math
+import xml.etree.ElementTree as ET
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modten_design.cli import main
+from modten_design.mjcf import robot_to_mjcf
+from modten_design.robot import load_robot, save_robot
+from modten_design.urdf import robot_to_urdf
+
+EXAMPLE = Path(str(files("modten_design.examples"))) / "modten10.toml"
+K = np.array([0.45] * 3 + [0.26] * 3 + [0.14] * 4)
+
+
+@pytest.fixture
+def robot_file(tmp_path):
+    # stiffness given, so the tests do not depend on the bundled FEA law
+    path = tmp_path / "robot.toml"
+    save_robot(load_robot(EXAMPLE).with_stiffnesses(K), path)
+    return path
+
+
+def test_urdf_parses_back_with_two_revolute_joints_per_module():
+    robot = load_robot(EXAMPLE).with_stiffnesses(K)
+    root = ET.fromstring(robot_to_urdf(robot))
+    joints = root.findall("joint")
+    rev = [j for j in joints if j.get("type") == "revolute"]
+    assert len(rev) == 2 * robot.n_modules
+    links = {ln.get("name") for ln in root.findall("link")}
+    assert len(links) == 2 * robot.n_modules + 2           # base, cross + segment each, tip
+    # a single chain from base to tip
+    child_of = {j.find("parent").get("link"): j.find("child").get("link") for j in joints}
+    chain, link = [], "base"
+    while link in child_of:
+        link = child_of[link]
+        chain.append(link)
+    assert chain[-1] == "tip" and len(chain) == 2 * robot.n_modules + 1
+    for j in rev:
+        lim = j.find("limit")
+        np.testing.assert_allclose([float(lim.get("lower")), float(lim.get("upper"))],
+                                   [-math.radians(30), math.radians(30)])
+    # origins add up to the straight robot: pivots every 59 mm, tip at 590 mm
+    z = np.cumsum([float(j.find("origin").get("xyz").split()[2]) for j in joints])
+    np.testing.assert_allclose(z[0::2][:10], 0.012 + 0.059 * np.arange(10), atol=1e-12)
+    np.testing.assert_allclose(z[-1], 10 * 0.059, atol=1e-12)
+    masses = [float(ln.find("inertial/mass").get("value")) for ln in root.findall("link")
+              if ln.get("name").startswith("segment")]
+    np.testing.assert_allclose(masses, 0.030)
+
+
+def test_urdf_bend_limit_follows_the_robot():
+    robot = load_robot(EXAMPLE).with_stiffnesses(K).with_(bend_limit=math.radians(45))
+    root = ET.fromstring(robot_to_urdf(robot))
+    lim = root.find("joint/limit")
+    assert float(lim.get("upper")) == pytest.approx(math.radians(45))
+
+
+def test_mjcf_structure():
+    robot = load_robot(EXAMPLE).with_stiffnesses(K)
+    root = ET.fromstring(robot_to_mjcf(robot, {"T1": 3.0}))
+    joints = root.findall(".//joint")
+    assert [j.get("type") for j in joints] == ["ball"] * 10
+    np.testing.assert_allclose([float(j.get("stiffness")) for j in joints], K)
+    spatial = root.findall("tendon/spatial")
+    assert [s.get("name") for s in spatial] == ["T1", "T2", "T3", "T4"]
+    assert len(spatial[0].findall("site")) == 1 + 2 * 10
+    assert root.find("keyframe/key").get("ctrl").split()[0] == "3"
+    bodies = root.findall(".//body")
+    np.testing.assert_allclose(float(bodies[1].get("pos").split()[2]), 0.059)
+
+
+def test_export_cli(robot_file, tmp_path, capsys):
+    out = tmp_path / "r.xml"
+    assert main(["export", "mjcf", str(robot_file), "-o", str(out)]) == 0
+    assert out.read_text().startswith("<mujoco")
+    assert main(["export", "mjcf", str(robot_file), "-o", str(out)]) == 2   # exists
+    assert "--force" in capsys.readouterr().err
+    assert main(["export", "mjcf", str(robot_file), "-o", str(out), "--force"]) == 0
+    u = tmp_path / "r.urdf"
+    assert main(["export", "urdf", str(robot_file), "-o", str(u)]) == 0
+    ET.parse(u)
+    assert main(["export", "urdf", str(tmp_path / "missing.toml"), "-o",
+                 str(tmp_path / "x.urdf")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not exist" in err[0]
+
+
+def test_shape_cli_json(robot_file, tmp_path, capsys):
+    png = tmp_path / "shape.png"
+    assert main(["shape", str(robot_file), "--tension", "T1=2", "--json", "--plot",
+                 str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"converged", "stable", "residual", "joints", "pivots_mm", "tip_mm",
+            "tensions_n"} <= set(data)
+    assert data["converged"] is True and len(data["joints"]) == 10
+    assert set(data["joints"][0]) >= {"theta_deg", "lambda_deg"}
+    assert data["tensions_n"]["T1"] == 2.0
+    assert png.stat().st_size > 1000
+    # pull in mm: the reported T1 length shortens by 3 mm, slack T3 stays at zero tension
+    assert main(["shape", str(robot_file), "--pull", "T1=3", "--pull", "T3=0", "--json",
+                 "--tip-force=-0.5,0,0"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["tensions_n"]["T1"] > 0
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--tension", "T9=2"], "unknown tendon 'T9'"),
+    (["--tension", "T1=-2"], ">= 0"),
+    (["--tension", "T1"], "NAME=VALUE"),
+    (["--pull", "T1=nan"], "finite"),
+    (["--tip-force", "1,2"], "3 comma-separated"),
+])
+def test_shape_cli_bad_input_is_one_line_and_status_2(robot_file, capsys, argv, needle):
+    assert main(["shape", str(robot_file)] + argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_shape_cli_table_and_help(robot_file, capsys):
+    assert main(["shape", str(robot_file), "--tension", "T2=1"]) == 0
+    out = capsys.readouterr().out
+    assert "theta_deg" in out and "tip" in out
+    with pytest.raises(SystemExit):
+        main(["shape", "--help"])
+    assert "example:" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["export", "mjcf", "--help"])
+    assert "modten export mjcf" in capsys.readouterr().out
+
+
+def test_misspelt_robot_file_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(EXAMPLE.read_text().replace("segment_mass_g", "segment_mas_g"))
+    assert main(["shape", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "segment_mas_g" in err and "[defaults]" in err and "segment_mass_g" in err
