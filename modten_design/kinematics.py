@@ -741,11 +741,13 @@ def read_measured_angles(path) -> MeasuredAngles:
     theta, lam = [], []
     for pose, pose_rows in rows.items():
         n = max(pose_rows)
-        missing = sorted(set(range(1, n + 1)) - set(pose_rows))
         last_line = max(r[2] for r in pose_rows.values())
-        if missing:
-            raise DataError(f"pose {pose!r} lacks joint(s) {missing} (it lists joints up to {n})",
-                            path=path, line=last_line, column="joint")
+        if len(pose_rows) != n:   # joints are distinct integers >= 1: some are missing
+            present = sorted(pose_rows)
+            first_gap = next(j for j, k in enumerate(present, start=1) if j != k)
+            raise DataError(f"pose {pose!r} lacks joint {first_gap} (it lists "
+                            f"{len(pose_rows)} joints up to {n})", path=path, line=last_line,
+                            column="joint")
         if n_joints is None:
             n_joints = n
         elif n != n_joints:
@@ -794,6 +796,11 @@ def write_measured_angles(path, theta, lam, *, poses: Sequence[str] | None = Non
         [str(i + 1) for i in range(theta.shape[0])]
     if len(labels) != theta.shape[0] or len(set(labels)) != len(labels):
         raise ParameterError(f"poses must be {theta.shape[0]} distinct labels, got {labels}")
+    for label in labels:
+        if not label.strip() or label.lstrip().startswith("#") or any(c in label for c in
+                                                                       ',"\r\n'):
+            raise ParameterError(f"pose label {label!r} must be non-empty, not start with '#' "
+                                 "and hold no comma, quote or line break")
     out = [f"# {line}".rstrip() for c in comments for line in str(c).splitlines()]
     out.append(("pose," if with_pose else "") + "joint,theta_deg,lambda_deg")
     for label, th_row, la_row in zip(labels, np.degrees(theta), np.degrees(lam)):

@@ -319,6 +319,8 @@ def test_read_measured_angles_poses_and_round_trip(tmp_path):
         m.pose("nope")
     with pytest.raises(FileExistsError):
         write_measured_angles(path, theta, lam)
+    with pytest.raises(ParameterError, match="pose label 'a,b'"):
+        write_measured_angles(tmp_path / "q.csv", theta[:1], lam[:1], poses=["a,b"])
 
 
 @pytest.mark.parametrize("text, line, column, match", [
@@ -334,7 +336,8 @@ def test_read_measured_angles_poses_and_round_trip(tmp_path):
     ("joint,theta_deg,lambda_deg\n1.5,0,3\n", 2, "joint", "integer"),
     ("joint,theta_deg,lambda_deg\n0,0,3\n", 2, "joint", "integer >= 1"),
     ("joint,theta_deg,lambda_deg\n1,0,3\n1,0,4\n", 3, "joint", "given twice"),
-    ("joint,theta_deg,lambda_deg\n1,0,3\n3,0,4\n", 3, "joint", r"lacks joint\(s\) \[2\]"),
+    ("joint,theta_deg,lambda_deg\n1,0,3\n3,0,4\n", 3, "joint", r"lacks joint 2 \(it lists"),
+    ("joint,theta_deg,lambda_deg\n2,0,3\n1e12,0,4\n", 3, "joint", "lacks joint 1 "),
     ("joint,theta_deg,lambda_deg\n1,0,3,7\n", 2, None, "expected 3 values"),
     ("pose,joint,theta_deg,lambda_deg\na,1,0,3\na,2,0,3\nb,1,0,3\n", 4, "joint",
      "pose 'b' has 1 joints"),
