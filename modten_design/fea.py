@@ -368,7 +368,7 @@ def _stress_function(kind: str, c10: float, c01: float, bulk: float):
     W = model.strain_energy(F)
     P = ca.gradient(W, f)
     A = ca.jacobian(P, f)
-    return ca.Function("tangent", [f], [P, ca.reshape(A, 81, 1)])
+    return ca.Function("tangent", [f], [P, ca.reshape(A, 81, 1), W])
 
 
 class _Inverted(Exception):
@@ -478,6 +478,15 @@ class _Assembler:
         A = np.asarray(out[1]).T.reshape(self.nel, self.nq, 3, 3, 3, 3) if tangent else None
         return P, A
 
+    def energy(self, u) -> float:
+        """Stored strain energy of the half model, J."""
+        ue = u[self.edofs].reshape(self.nel, 27, 3)
+        F = np.einsum("eac,eqaJ->eqcJ", ue, self.G, optimize=True) + np.eye(3)
+        if not np.all(np.linalg.det(F) > 0):
+            raise _Inverted()
+        W = np.asarray(self._mapped(F.reshape(-1, 9).T)[2]).reshape(self.nel, self.nq)
+        return float(np.sum(W * self.w))
+
     def internal_force(self, u) -> np.ndarray:
         P, _ = self._stress(u, False)
         fe = np.einsum("eqiJ,eqaJ,eq->eai", P, self.G, self.w, optimize=True)
@@ -530,6 +539,8 @@ class BendingCurve:
         Resultant z force on the upper face, N (0 under the ``"moment"`` BC).
     shear_force : ndarray, shape (n,)
         Resultant x force on the upper face, N (0 under the ``"moment"`` BC).
+    energy : ndarray, shape (n,)
+        Stored strain energy of the whole joint, J (∫M dθ up to discretisation).
     iterations : ndarray of int, shape (n,)
         Newton iterations used to reach each angle (summed over sub-steps).
     residual : ndarray, shape (n,)
@@ -549,6 +560,7 @@ class BendingCurve:
     moment: np.ndarray
     axial_force: np.ndarray
     shear_force: np.ndarray
+    energy: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
     bc: str
@@ -655,7 +667,7 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
 
     w = np.zeros(asm.n_red)
     history = [(0.0, w.copy())]
-    moments, axial, shear, iters, resid = [0.0], [0.0], [0.0], [0], [0.0]
+    moments, axial, shear, iters, resid, energy = [0.0], [0.0], [0.0], [0], [0.0], [0.0]
 
     def newton(theta, w0):
         w = w0.copy()
@@ -743,6 +755,7 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
         fx = 2.0 * float(f[tmask & (asm.comp == 0)].sum())
         fz = 2.0 * float(f[tmask & (asm.comp == 2)].sum())
         moments.append(m)
+        energy.append(2.0 * asm.energy(asm.displacement(w, target)))
         axial.append(fz)
         shear.append(fx)
         iters.append(total_it)
@@ -754,7 +767,7 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
     import casadi
     return BendingCurve(
         angle=angles.copy(), moment=np.array(moments), axial_force=np.array(axial),
-        shear_force=np.array(shear), iterations=np.array(iters), residual=np.array(resid),
+        shear_force=np.array(shear), energy=np.array(energy), iterations=np.array(iters), residual=np.array(resid),
         bc=bc, converged=True, mesh=jmesh.describe(),
         material=model.to_dict(),
         solver={"method": "Newton, exact tangent (casadi AD of W), SuperLU (scipy splu, "
