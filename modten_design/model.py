@@ -689,3 +689,89 @@ def build_model(robot, *, twist: bool = False, planar: bool = False, force_modul
                      tuple(int(i) for i in force_modules), tuple(int(i) for i in moment_modules),
                      bool(twist) and not planar, bool(planar))
     return _build_cached(spec)
+
+
+# =========================================================================== compiled code
+class CompiledFunction:
+    """A casadi Function compiled to C (``Function.generate`` + the system C compiler) and
+    called through ctypes: the same numbers as the casadi virtual machine, ~10× faster.
+
+    ``f(*inputs)`` takes dense float arrays (the inputs' sizes) and returns the outputs as
+    dense numpy arrays of the outputs' shapes.  The shared library is cached on disk by the
+    hash of its C source, so each structure is compiled once per machine.
+    """
+
+    def __init__(self, fn, *, flags=("-O1",), cache_dir=None):
+        import ctypes
+        import hashlib
+        import os
+        import subprocess
+        import tempfile
+
+        self.fn = fn
+        folder = cache_dir or os.path.join(tempfile.gettempdir(), "modten_design_codegen")
+        os.makedirs(folder, exist_ok=True)
+        name = fn.name()
+        with tempfile.TemporaryDirectory() as tmp:
+            cwd = os.getcwd()
+            try:
+                os.chdir(tmp)
+                fn.generate(f"{name}.c", {"with_header": False, "main": False})
+                source = open(f"{name}.c").read()
+            finally:
+                os.chdir(cwd)
+        digest = hashlib.sha1((source + " ".join(flags)).encode()).hexdigest()[:16]
+        lib_path = os.path.join(folder, f"{name}_{digest}.so")
+        if not os.path.exists(lib_path):
+            c_path = lib_path[:-3] + ".c"
+            with open(c_path, "w") as fh:
+                fh.write(source)
+            cc = os.environ.get("CC", "gcc")
+            tmp_lib = f"{lib_path}.{os.getpid()}.tmp"
+            proc = subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", tmp_lib, c_path],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling {name} failed: {proc.stderr[-500:]}")
+            os.replace(tmp_lib, lib_path)
+        lib = ctypes.CDLL(lib_path)
+        self._fn = getattr(lib, name)
+        sz = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, f"{name}_work")(*[ctypes.byref(x) for x in sz])
+        n_arg, n_res, n_iw, n_w = [x.value for x in sz]
+        DP = ctypes.POINTER(ctypes.c_double)
+        self._DP = DP
+        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w, 1))
+        self._arg = (DP * max(n_arg, fn.n_in()))()
+        self._res = (DP * max(n_res, fn.n_out()))()
+        self._iwp = self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
+        self._wp = self._w.ctypes.data_as(DP)
+        self._bufs, self._scatter = [], []
+        for i in range(fn.n_out()):
+            buf = np.zeros(max(fn.nnz_out(i), 1))
+            self._bufs.append(buf)
+            self._res[i] = buf.ctypes.data_as(DP)
+            sp = fn.sparsity_out(i)
+            r, c = sp.get_triplet()
+            shape = (sp.size1(), sp.size2())
+            self._scatter.append((shape, np.asarray(r, int) * shape[1] + np.asarray(c, int),
+                                  fn.nnz_out(i)))
+        self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
+        self._inputs = [None] * fn.n_in()
+
+    def __call__(self, *inputs):
+        for i, x in enumerate(inputs):
+            a = np.ascontiguousarray(x, dtype=float)
+            if a.size != self._sizes[i]:
+                raise ParameterError(f"input {i} of {self.fn.name()} must have "
+                                     f"{self._sizes[i]} values, got {a.size}")
+            self._inputs[i] = a                      # keep alive during the call
+            self._arg[i] = a.ctypes.data_as(self._DP)
+        if self._fn(self._arg, self._res, self._iwp, self._wp, 0) != 0:
+            raise RuntimeError(f"{self.fn.name()} failed")
+        out = []
+        for buf, (shape, idx, nnz) in zip(self._bufs, self._scatter):
+            dense = np.zeros(shape[0] * shape[1])
+            dense[idx] = buf[:nnz]
+            out.append(dense.reshape(shape))
+        return out

@@ -26,6 +26,7 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -267,30 +268,44 @@ def planar_axis(robot, tensions, pulls, gravity, tip_force, forces, moments, con
 
 # =========================================================================== Newton
 class _System:
-    """The KKT Function of a model with an active set, evaluated in numpy."""
+    """The KKT Function of a model with an active set, evaluated in numpy.
 
-    def __init__(self, kkt, nq, nz, sc):
-        self.kkt, self.nq, self.nz, self.sc = kkt, nq, nz, sc
+    The last evaluation is kept, so the shape's report reuses the solver's final Jacobian.
+    """
+
+    def __init__(self, call, nq, nz, sc):
+        self.call, self.nq, self.nz, self.sc = call, nq, nz, sc
+        self._last = None
 
     def eval(self, z, p, active):
-        F, C, JF, JC = self.kkt.call([z, p])
-        F = F.full().ravel()
+        last = self._last
+        if last is not None and last[1] is p and np.array_equal(last[0], z) and \
+                np.array_equal(last[2], active):
+            return last[3]
+        F, C, JF, JC = self.call(z, p)
+        F = F.ravel()
         nq = self.nq
         if self.nz == nq:
-            return F, JF.full(), F, None
-        C = C.full().ravel()
-        m = z[nq:]
-        rows = np.where(active, self.sc * C, m)
-        Fs = np.concatenate([F, rows])
-        J = np.empty((self.nz, self.nz))
-        J[:nq] = JF.full()
-        JCd = JC.full() * self.sc[:, None]
-        inact = ~active
-        JCd[inact] = 0.0
-        k = np.nonzero(inact)[0]
-        JCd[k, nq + k] = 1.0
-        J[nq:] = JCd
-        return Fs, J, F, C
+            out = (F, JF, F, None)
+            self.JC = None
+        else:
+            C = C.ravel()
+            m = z[nq:]
+            rows = np.where(active, self.sc * C, m)
+            Fs = np.concatenate([F, rows])
+            J = np.empty((self.nz, self.nz))
+            J[:nq] = JF
+            JCr = JC
+            self.JC = JCr
+            JCd = JCr * self.sc[:, None]
+            inact = ~active
+            JCd[inact] = 0.0
+            k = np.nonzero(inact)[0]
+            JCd[k, nq + k] = 1.0
+            J[nq:] = JCd
+            out = (Fs, J, F, C)
+        self._last = (z.copy(), p, active.copy(), out)
+        return out
 
 
 def _newton(system, z, p, active, tol, max_iter, max_step):
@@ -360,7 +375,7 @@ def _solve_active(system, z, p, active, tol, max_iter, max_step):
 def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=None,
                 forces=None, moments=None, contact=True, twist=False, planar="auto", q0=None,
                 torsion_stiffness=None, tol=1e-10, max_iter=60, max_step=0.5,
-                continuation=True) -> Shape:
+                continuation=True, compiled=False) -> Shape:
     """The static equilibrium shape of ``robot`` under tendon and external loads.
 
     Parameters
@@ -396,6 +411,10 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         Newton iterations per solve; largest coordinate change per step.
     continuation : bool
         On failure, ramp the loads from zero in adaptive steps.
+    compiled : bool
+        Evaluate the model as C code compiled once per structure (needs a C compiler;
+        cached on disk; about 10× faster per evaluation, same numbers).  Falls back to
+        casadi's virtual machine with a RuntimeWarning if compiling fails.
 
     Returns
     -------
@@ -456,7 +475,8 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
     c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
     c_g = kref / (0.5 * robot.total_length()) ** 2
     sc = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
-    system = _System(sysd["KKT"], nq, nz, sc)
+    kkt_call, fwd_call = _callables(model, sysd, compiled)
+    system = _System(kkt_call, nq, nz, sc)
 
     key = (model.spec, mask, use_contact)
     z0 = np.zeros(nz)
@@ -473,7 +493,7 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         z0[:nq] = qa
     active0 = np.zeros(nd + nc, dtype=bool)
     if nd + nc:
-        C0 = sysd["KKT"].call([z0, p])[1].full().ravel()
+        C0 = kkt_call(z0, p)[1].ravel()
         active0 = (z0[nq:] > 0) | (C0 < 0)
 
     z, its, res, ok, active = _solve_active(system, z0, p, active0, tol, max_iter, max_step)
@@ -504,22 +524,43 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         raise ConvergenceError(
             f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
             f"Newton iterations", residual=res)
-    return _make_shape(robot, model, sysd, system, z, p, res, total_its, mask, active,
-                       is_planar, key)
+    return _make_shape(robot, model, sysd, system, fwd_call, z, p, res, total_its, mask,
+                       active, is_planar, key)
 
 
-def _make_shape(robot, model, sysd, system, z, p, res, its, mask, active, is_planar, key):
+def _callables(model, sysd, compiled):
+    """(KKT, forward) as functions of numpy arrays returning dense numpy arrays."""
+    if compiled:
+        from .model import CompiledFunction
+        if "_compiled" not in sysd:
+            try:
+                sysd["_compiled"] = CompiledFunction(sysd["KKT"])
+                if getattr(model, "_compiled_forward", None) is None:
+                    model._compiled_forward = CompiledFunction(model.forward)
+            except (RuntimeError, OSError) as exc:
+                warnings.warn(f"compiled=True: cannot compile the model ({exc}); using "
+                              "casadi's virtual machine", RuntimeWarning, stacklevel=3)
+                sysd["_compiled"] = None
+        if sysd["_compiled"] is not None:
+            return sysd["_compiled"], model._compiled_forward
+    kkt, fwd = sysd["KKT"], model.forward
+    return ((lambda z, p: [o.full() for o in kkt.call([z, p])]),
+            (lambda q, p: [o.full() for o in fwd.call([q, p])]))
+
+
+def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, active, is_planar,
+                key):
     nq, nd, nc = model.q_size, sysd["nd"], sysd["nc"]
     n = model.n
     q = z[:nq]
-    out = model.forward.call([q, p])
-    pivots = out[0].full().T
-    rot = out[1].full()
-    lower = out[2].full()
-    tops = out[3].full().T
-    tip = out[5].full().ravel()
-    dirs = out[6].full()
-    ell = out[7].full().ravel()
+    out = fwd_call(q, p)
+    pivots = out[0].T
+    rot = out[1]
+    lower = out[2]
+    tops = out[3].T
+    tip = out[5].ravel()
+    dirs = out[6]
+    ell = out[7].ravel()
     frames = np.zeros((n, 4, 4))
     frames[:, :3, :3] = rot.reshape(3, n, 3).transpose(1, 0, 2)
     frames[:, :3, 3] = lower.T
@@ -566,7 +607,7 @@ def _make_shape(robot, model, sysd, system, z, p, res, its, mask, active, is_pla
     Hs = 0.5 * (H + H.T)
     rows = []
     if nd + nc:
-        Cj = system.kkt.call([z, p])[3].full()[:, :nq]
+        Cj = system.JC[:, :nq]
         strong = active & (z[nq:] > 1e-9)
         rows = Cj[strong]
     if len(rows):
