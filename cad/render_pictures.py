@@ -1,8 +1,8 @@
 """Render the README pictures docs/img/joint.png and docs/img/assembly.png.
 
 Run from the repository root:  python cad/render_pictures.py
-The assembly is examples/modten10.toml solved under T1 = 4 N with gravity (solve_shape); if
-that file or the solver is unavailable the script says so and stops.
+The assembly is examples/modten10.toml (its gravity setting: none, the robot lies on the floor)
+solved under T1 = 1 N with solve_shape, which keeps every joint within the 30 deg bend limit.
 """
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ def render_assembly(path: Path, tensions: dict) -> None:
     ax = fig.add_subplot(projection="3d")
     label = ", ".join(f"{k} = {v:g} N" for k, v in tensions.items())
     plot_scene(scene, ax=ax, azim=-75, elev=12,
-               title=f"{robot.name}: solved pose under {label} with gravity\n"
+               title=f"{robot.name}: solved pose under {label}\n"
                      "joints coloured by neck (blue thin, orange thick)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -84,5 +84,5 @@ if __name__ == "__main__":
     out.mkdir(parents=True, exist_ok=True)
     render_joint(out / "joint.png")
     print(f"wrote {out / 'joint.png'}")
-    render_assembly(out / "assembly.png", {"T1": 4.0})
+    render_assembly(out / "assembly.png", {"T1": 1.0})
     print(f"wrote {out / 'assembly.png'}")

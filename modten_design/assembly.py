@@ -441,7 +441,8 @@ def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: 
     marking : bool, keyword-only
         Engrave the joints' markings (off: invisible at this scale).
     tendons : bool, keyword-only
-        Draw the tendons as thin red tubes through their holes (:func:`tendon_paths`).
+        Draw the tendons as thin tubes through their holes (:func:`tendon_paths`): red when
+        under tension in ``shape.tensions``, grey when slack or at 0 N.
     """
     import trimesh
 
@@ -479,12 +480,14 @@ def preview_scene(robot, shape, *, chord_tolerance: float = 0.05 * MM, marking: 
         cyl.visual.face_colors = [200, 200, 205, 255]
         scene.add_geometry(cyl, node_name=f"segment_{i + 1}", geom_name=f"segment_{i + 1}")
     if tendons:
+        tension = dict(getattr(shape, "tensions", None) or {})
         for name, pts in tendon_paths(robot, shape).items():
             pieces = [trimesh.creation.cylinder(radius=0.4 * MM, segment=[a, b], sections=8)
                       for a, b in zip(pts[:-1], pts[1:]) if np.linalg.norm(b - a) > 1e-9]
             if pieces:
                 tube = trimesh.util.concatenate(pieces)
-                tube.visual.face_colors = [220, 30, 30, 255]
+                taut = tension.get(name, 1.0) > 0.0
+                tube.visual.face_colors = [220, 30, 30, 255] if taut else [150, 150, 150, 255]
                 scene.add_geometry(tube, node_name=f"tendon_{name}", geom_name=f"tendon_{name}")
     return scene
 
@@ -508,7 +511,8 @@ def write_preview(robot, path, *, tensions=None, gravity: bool = True, force: bo
 
     Returns
     -------
-    dict: file, modules, joints_meshed, tip_mm, max_bend_deg, converged.
+    dict: file, modules, joints_meshed, tip_mm, max_bend_deg, over_bend_limit (1-based
+    modules bent beyond ``robot.bend_limit``), converged, warnings.
     """
     from .cli._common import atomic_write, check_writable
 
@@ -522,8 +526,17 @@ def write_preview(robot, path, *, tensions=None, gravity: bool = True, force: bo
         shape = solve_shape(robot, tensions=tensions or {}, gravity=gravity)
     scene = preview_scene(robot, shape, chord_tolerance=chord_tolerance)
     atomic_write(path, scene.export(file_type="glb"), force=force)
+    lam = np.asarray(shape.lam, dtype=float)
+    limit = float(getattr(robot, "bend_limit", 0.0) or 0.0)
+    over = [i + 1 for i, v in enumerate(lam) if limit and v > limit + 1e-12]
+    warnings = []
+    if over:
+        warnings.append(f"joints {over} bend beyond the robot's bend limit "
+                        f"{math.degrees(limit):.0f} deg (up to {math.degrees(lam.max()):.1f} "
+                        "deg): outside the range the stiffness law and the strain check cover")
     return {"file": str(path), "modules": robot.n_modules,
             "joints_meshed": len(joint_set(robot).parts),
             "tip_mm": [round(float(v) / MM, 3) for v in shape.tip],
-            "max_bend_deg": round(math.degrees(float(np.max(shape.lam))), 3),
-            "converged": bool(shape.converged)}
+            "max_bend_deg": round(math.degrees(float(np.max(lam))), 3),
+            "over_bend_limit": over, "converged": bool(shape.converged),
+            "warnings": warnings}

@@ -216,6 +216,8 @@ def _run_preview(args) -> int:
         print(f"wrote {result['file']}")
         for key in ("modules", "joints_meshed", "tip_mm", "max_bend_deg", "converged"):
             print(f"{key:>14}: {result[key]}")
+        for w in result["warnings"]:
+            print(f"warning: {w}")
     return 0
 
 
