@@ -375,6 +375,86 @@ class _Inverted(Exception):
     """A trial state has J <= 0 somewhere (internal: triggers backtracking)."""
 
 
+class _FaceConstraints:
+    """Constraints of the half model and the map from reduced unknowns to displacements.
+
+    Dofs are interleaved (3n + c, as skfem's ``ElementVector`` numbers them).  Lower face
+    z = 0: u = 0.  Symmetry plane y = 0: u_y = 0.  Upper face z = L: rigid rotation by θ
+    about the y axis through the centre c = (0, 0, L/2), u = R(θ)(X − c) + c − X, plus, for
+    ``bc == "moment"``, a free translation (t_x, t_z) shared by all its nodes (the last two
+    reduced unknowns).  u = g(θ) + P w with P a 0/1 matrix with at most one entry per row.
+
+    Parameters
+    ----------
+    X : ndarray, shape (3, ndof)
+        Reference position of the node of each dof, m.
+    length : float
+        m.
+    bc : {"pivot", "moment"}
+    """
+
+    def __init__(self, X, length, bc):
+        ndof = X.shape[1]
+        tol = 1e-9 * length
+        comp = np.tile(np.arange(3), ndof // 3)
+        bottom = X[2] < tol
+        top = X[2] > length - tol
+        sym = (X[1] < tol) & (comp == 1)
+        rmap = np.full(ndof, -1, dtype=np.int64)
+        free = ~(bottom | top | sym)
+        nfree = int(free.sum())
+        rmap[free] = np.arange(nfree)
+        n_red = nfree
+        if bc == "moment":
+            rmap[top & (comp == 0)] = nfree
+            rmap[top & (comp == 2)] = nfree + 1
+            n_red += 2
+        self.ndof, self.comp, self.top, self.rmap, self.n_red = ndof, comp, top, rmap, n_red
+        self.centre = np.array([0.0, 0.0, 0.5 * length])
+        rel = X - self.centre[:, None]
+        self._tx = top & (comp == 0)
+        self._tz = top & (comp == 2)
+        self._rx = rel[0]
+        self._rz = rel[2]
+
+    def prescribed(self, theta: float) -> np.ndarray:
+        """g(θ): the upper face's rigid rotation about y (zero elsewhere), m."""
+        c, s = math.cos(theta), math.sin(theta)
+        g = np.zeros(self.ndof)
+        rx, rz = self._rx, self._rz
+        g[self._tx] = ((c - 1.0) * rx + s * rz)[self._tx]
+        g[self._tz] = (-s * rx + (c - 1.0) * rz)[self._tz]
+        return g
+
+    def prescribed_rate(self, theta: float) -> np.ndarray:
+        """dg/dθ, m/rad."""
+        c, s = math.cos(theta), math.sin(theta)
+        d = np.zeros(self.ndof)
+        rx, rz = self._rx, self._rz
+        d[self._tx] = (-s * rx + c * rz)[self._tx]
+        d[self._tz] = (-c * rx - s * rz)[self._tz]
+        return d
+
+    def displacement(self, w: np.ndarray, theta: float) -> np.ndarray:
+        """u = g(θ) + P w, m."""
+        u = self.prescribed(theta)
+        m = self.rmap >= 0
+        u[m] += w[self.rmap[m]]
+        return u
+
+    def reduce(self, f: np.ndarray) -> np.ndarray:
+        """Pᵀ f."""
+        m = self.rmap >= 0
+        return np.bincount(self.rmap[m], weights=f[m], minlength=self.n_red)
+
+    def expansion(self):
+        """P as a sparse (ndof × n_red) matrix."""
+        import scipy.sparse as sp
+        rows = np.flatnonzero(self.rmap >= 0)
+        return sp.csr_matrix((np.ones(rows.size), (rows, self.rmap[rows])),
+                             shape=(self.ndof, self.n_red))
+
+
 class _Assembler:
     """Total-Lagrangian residual and tangent of the half model with reduced unknowns."""
 
@@ -393,32 +473,9 @@ class _Assembler:
         # interleaved vector dofs 3n + c, as skfem's ElementVector numbers them
         self.edofs = (3 * basis.element_dofs.T[:, :, None] + np.arange(3)).reshape(self.nel, 81)
         self.ndof = 3 * basis.N
-        X = basis.doflocs  # (3, N)
-        self.X = X
-        L = jmesh.length
-        tol = 1e-9 * L
-        comp = np.tile(np.arange(3), basis.N)
-        node = np.repeat(np.arange(basis.N), 3)
-        bottom = X[2, node] < tol
-        top = X[2, node] > L - tol
-        sym = (X[1, node] < tol) & (comp == 1)
-        self.top = top
-        # reduced unknowns: free dofs, then (for "moment") the face translations tx, tz
-        rmap = np.full(self.ndof, -1, dtype=np.int64)
-        free = ~(bottom | top | sym)
-        nfree = int(free.sum())
-        rmap[free] = np.arange(nfree)
-        self.n_red = nfree
-        if bc == "moment":
-            rmap[top & (comp == 0)] = nfree
-            rmap[top & (comp == 2)] = nfree + 1
-            self.n_red = nfree + 2
-        self.rmap = rmap
-        # centre of rotation: the joint centre (for "moment" any point; the same one)
-        self.centre = np.array([0.0, 0.0, 0.5 * L])
-        rel = X[:, node] - self.centre[:, None]  # (3, ndof): X of each dof's node
-        self.rel = rel
-        self.comp = comp
+        X = basis.doflocs  # (3, N) node of each scalar dof
+        self.faces = _FaceConstraints(np.repeat(X, 3, axis=1), jmesh.length, bc)
+        rmap = self.rmap
         # sparsity pattern of the reduced matrix and scatter indices
         rows = np.repeat(self.edofs, 81, axis=1).ravel()
         cols = np.tile(self.edofs, (1, 81)).ravel()
@@ -438,33 +495,23 @@ class _Assembler:
                                      float(model.bulk_modulus))
         self._mapped = self._fun.map(self.nel * nq)
 
-    # prescribed part of the displacement at angle theta (rigid rotation about y of the face)
-    def prescribed(self, theta: float) -> np.ndarray:
-        c, s = math.cos(theta), math.sin(theta)
-        g = np.zeros(self.ndof)
-        rx, rz = self.rel[0], self.rel[2]
-        t = self.top
-        gx = (c * rx + s * rz) - rx
-        gz = (-s * rx + c * rz) - rz
-        g[t & (self.comp == 0)] = gx[t & (self.comp == 0)]
-        g[t & (self.comp == 2)] = gz[t & (self.comp == 2)]
-        return g
+    # the constraint bookkeeping lives in _FaceConstraints
+    rmap = property(lambda self: self.faces.rmap)
+    n_red = property(lambda self: self.faces.n_red)
+    top = property(lambda self: self.faces.top)
+    comp = property(lambda self: self.faces.comp)
 
-    def prescribed_rate(self, theta: float) -> np.ndarray:
-        """d(prescribed)/dθ, m/rad."""
-        c, s = math.cos(theta), math.sin(theta)
-        d = np.zeros(self.ndof)
-        rx, rz = self.rel[0], self.rel[2]
-        t = self.top
-        d[t & (self.comp == 0)] = (-s * rx + c * rz)[t & (self.comp == 0)]
-        d[t & (self.comp == 2)] = (-c * rx - s * rz)[t & (self.comp == 2)]
-        return d
+    def prescribed(self, theta):
+        return self.faces.prescribed(theta)
 
-    def displacement(self, w: np.ndarray, theta: float) -> np.ndarray:
-        u = self.prescribed(theta)
-        m = self.rmap >= 0
-        u[m] += w[self.rmap[m]]
-        return u
+    def prescribed_rate(self, theta):
+        return self.faces.prescribed_rate(theta)
+
+    def displacement(self, w, theta):
+        return self.faces.displacement(w, theta)
+
+    def reduce(self, f):
+        return self.faces.reduce(f)
 
     def _stress(self, u, tangent: bool):
         ue = u[self.edofs].reshape(self.nel, 27, 3)
@@ -491,10 +538,6 @@ class _Assembler:
         P, _ = self._stress(u, False)
         fe = np.einsum("eqiJ,eqaJ,eq->eai", P, self.G, self.w, optimize=True)
         return np.bincount(self.edofs.ravel(), weights=fe.ravel(), minlength=self.ndof)
-
-    def reduce(self, f: np.ndarray) -> np.ndarray:
-        m = self.rmap >= 0
-        return np.bincount(self.rmap[m], weights=f[m], minlength=self.n_red)
 
     def assemble(self, u):
         """Internal force (ndof,) and reduced tangent (CSR, n_red × n_red)."""
@@ -838,57 +881,14 @@ def solve_linear_bending(profile, material=TPU_95A, *, bc: str = "pivot", qualit
     basis = Basis(jmesh.mesh, ElementVector(ElementHex2()), intorder=5)
     lam, mu = lame_parameters(model.youngs_modulus, model.poisson)
     K = asm(linear_elasticity(lam, mu), basis).tocsr()
-    helper = _Assembler.__new__(_Assembler)
-    _dof_maps(helper, jmesh, basis, bc)
-    g = helper.prescribed_rate(0.0)
-    rmap = helper.rmap
-    n_red = helper.n_red
-    import scipy.sparse as sp
-    m = rmap >= 0
-    rows = np.flatnonzero(m)
-    P = sp.csr_matrix((np.ones(rows.size), (rows, rmap[rows])), shape=(K.shape[0], n_red))
-    Kr = (P.T @ K @ P).tocsr()
-    b = -(P.T @ (K @ g))
-    w = _solve_linear(Kr, b)
-    u = g + P @ w
-    k = 2.0 * float((K @ u) @ g)
-    return LinearBending(stiffness=k, bc=bc, mesh=jmesh.describe())
-
-
-def _dof_maps(obj, jmesh, vbasis, bc):
-    """Set the dof bookkeeping of :class:`_Assembler` from a skfem vector basis."""
-    X = vbasis.doflocs  # (3, ndof) location of each vector dof
-    ndof = X.shape[1]
-    nodal = vbasis.nodal_dofs  # check the interleaved numbering 3n + c
-    comp = np.empty(ndof, dtype=np.int64)
-    for c in range(3):
-        comp[vbasis.nodal_dofs[c]] = c
-    if vbasis.edge_dofs.size:
-        for c in range(3):
-            comp[vbasis.edge_dofs[c]] = c
-    if vbasis.facet_dofs.size:
-        for c in range(3):
-            comp[vbasis.facet_dofs[c]] = c
-    if vbasis.interior_dofs.size:
-        for c in range(3):
-            comp[vbasis.interior_dofs[c]] = c
-    if not np.array_equal(comp, np.tile(np.arange(3), ndof // 3)):  # pragma: no cover
+    X = basis.doflocs  # (3, ndof): skfem's vector dofs are interleaved 3n + c
+    if not np.array_equal(basis.nodal_dofs[:, :2].T.ravel(), np.arange(6)):  # pragma: no cover
         raise RuntimeError("unexpected skfem vector dof numbering")
-    del nodal
-    L = jmesh.length
-    tol = 1e-9 * L
-    bottom = X[2] < tol
-    top = X[2] > L - tol
-    sym = (X[1] < tol) & (comp == 1)
-    rmap = np.full(ndof, -1, dtype=np.int64)
-    free = ~(bottom | top | sym)
-    nfree = int(free.sum())
-    rmap[free] = np.arange(nfree)
-    n_red = nfree
-    if bc == "moment":
-        rmap[top & (comp == 0)] = nfree
-        rmap[top & (comp == 2)] = nfree + 1
-        n_red += 2
-    obj.ndof, obj.top, obj.comp, obj.rmap, obj.n_red = ndof, top, comp, rmap, n_red
-    obj.centre = np.array([0.0, 0.0, 0.5 * L])
-    obj.rel = X - obj.centre[:, None]
+    faces = _FaceConstraints(X, jmesh.length, bc)
+    g = faces.prescribed_rate(0.0)
+    P = faces.expansion()
+    Kr = (P.T @ K @ P).tocsr()
+    w = _solve_linear(Kr, -(P.T @ (K @ g)))
+    u = g + P @ w
+    k = 2.0 * float((K @ u) @ g)  # half model: double
+    return LinearBending(stiffness=k, bc=bc, mesh=jmesh.describe())

@@ -257,3 +257,24 @@ def test_hourglass_joint_is_accepted_directly():
     m = mesh_joint(j, TINY)
     assert m.length == pytest.approx(12 * MM)
     assert m.describe()["elements"] == m.n_elements == 6 * 6
+
+
+def test_cli_material_from_a_uniaxial_table(tmp_path):
+    from modten_design.fea_io import read_fea
+    from modten_design.hyperelastic import NeoHookean, uniaxial_stress
+    lam = np.linspace(1.0, 1.8, 9)
+    table = tmp_path / "d412.csv"
+    nh = NeoHookean(c10=2.0e6, bulk_modulus=1e9)
+    table.write_text("stretch,stress_mpa\n" + "".join(
+        f"{a:.6f},{s / 1e6:.9f}\n" for a, s in zip(lam, uniaxial_stress(nh, lam))))
+    out = tmp_path / "fea"
+    assert _run_cli(["fea", "sweep", "--necks", "5", "--quality", "coarse", "--bore", "1.5",
+                     "--material", str(table), "--max-angle-deg", "3", "--no-progress",
+                     "-o", str(out)]) == 0
+    (curve,) = read_fea(out).curves
+    assert curve.metadata["material"]["c10_mpa"] == pytest.approx(2.0, rel=1e-6)
+    assert curve.metadata["geometry"]["bore_diameter_mm"] == 1.5
+    # half the shear modulus of TPU 95A's neo-Hookean (C10 = 4.42 MPa) -> about half the k
+    ref = solve_bending(reference_joint(5.0, bore_diameter=1.5 * MM), quality="coarse",
+                        angles=np.radians([0, 3]))
+    assert curve.moment[1] / ref.moment[1] == pytest.approx(2.0 / 4.4218, rel=0.02)
