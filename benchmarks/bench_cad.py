@@ -55,6 +55,19 @@ def main() -> dict:
     rows["print_check_one_s"] = check
     rows["catalog_9_with_checks_s"] = cat_check
     rows["first_call_s"] = first_call
+    try:     # the assembly preview of the example robot (solve excluded)
+        from modten_design.assembly import preview_scene, write_joint_set
+        from modten_design.robot import load_robot
+        from modten_design.statics import solve_shape
+        import tempfile
+        robot = load_robot(HERE.parent / "examples" / "modten10.toml")
+        shape = solve_shape(robot, tensions={"T1": 1.0})
+        rows["preview_modten10_s"] = _median_time(lambda: preview_scene(robot, shape), 3)
+        with tempfile.TemporaryDirectory() as tmp:
+            rows["joint_set_modten10_s"] = _median_time(
+                lambda: write_joint_set(robot, tmp, plate=(0.22, 0.22), force=True), 2)
+    except Exception as exc:  # noqa: BLE001 - the example or the solver may be missing
+        print(f"(preview not timed: {exc})")
     rows["triangles_4.5mm"] = int(len(part.mesh.faces))
 
     accuracy = []
