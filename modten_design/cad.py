@@ -144,15 +144,21 @@ def meridian_polygon(joint: HourglassJoint, chord_tolerance: float = DEFAULT_CHO
 
 
 def marking_text(joint: HourglassJoint) -> str:
-    """The text engraved on the joint: its neck diameter in mm with one decimal, e.g. ``"4.5"``.
+    """The text engraved on the joint: its neck diameter in mm, e.g. ``"4.5"``.
+
+    One decimal when the neck is a multiple of 0.1 mm (the catalog), else two (a designed
+    neck such as 4.37 mm), so that two parts of a joint set never carry the same text.
 
     Examples
     --------
     >>> from modten_design.joint import reference_joint
-    >>> marking_text(reference_joint(4.5))
-    '4.5'
+    >>> marking_text(reference_joint(4.5)), marking_text(reference_joint(4.37))
+    ('4.5', '4.37')
     """
-    return f"{joint.neck_diameter / MM:.1f}"
+    neck_mm = joint.neck_diameter / MM
+    if abs(neck_mm * 10.0 - round(neck_mm * 10.0)) < 1e-6:
+        return f"{neck_mm:.1f}"
+    return f"{neck_mm:.2f}"
 
 
 @dataclass(frozen=True)
@@ -186,7 +192,7 @@ def _layout(joint: HourglassJoint, text: str) -> _Layout:
         if i < len(text) - 1:
             units += 1.0
     stroke = min(width / units, height / 5.0) if width > 0 and height > 0 else 0.0
-    if stroke < joint.nozzle_width:
+    if stroke < joint.nozzle_width * (1.0 - 1e-9):
         raise GeometryError(
             f"the marking {text!r} does not fit on a dovetail tab of {joint.tab_root_width / MM:.3g}"
             f" x {joint.tab_height / MM:.3g} mm with strokes of at least the nozzle width "

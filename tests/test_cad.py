@@ -442,3 +442,14 @@ def test_cli_mesh_joint_geometry_file_and_catalog(tmp_path, capsys):
     assert "6.50" in text and (tmp_path / "cat" / "joint_neck_3.00mm.stl").exists()
     summary = json.loads((tmp_path / "cat" / "catalog_report.json").read_text())
     assert summary["ok"] and len(summary["joints"]) == 2
+
+
+def test_designed_necks_get_two_decimals_and_stay_closed():
+    part = mesh_joint(reference_joint(4.37))
+    assert part.marking == "4.37" and part.mesh.is_watertight and _bodies(part.mesh) == 1
+    assert part.volume == pytest.approx(part.expected_volume, rel=5e-3)
+    assert marking_text(reference_joint(4.999999999)) == "5.0"
+    from modten_design.assembly import joint_set
+    s = joint_set(_robot([4.37, 4.41, 4.37, 4.4]))
+    texts = [marking_text(p.joint) for p in s.parts]
+    assert texts == ["4.37", "4.4", "4.41"] and len(set(texts)) == len(texts)
