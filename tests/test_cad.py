@@ -388,7 +388,7 @@ def test_seeded_random_joints_are_closed_with_the_analytic_volume():
     built = 0
     while built < 8:
         end = rng.uniform(9.0, 16.0)
-        neck = rng.uniform(2.0, 0.8 * end)
+        neck = round(rng.uniform(2.0, 0.8 * end), 1)   # one-decimal marking fits any tab here
         root = rng.uniform(5.0, 7.0)
         kw = dict(end_diameter=end * MM, length=rng.uniform(12.0, 36.0) * MM,
                   profile=str(rng.choice(["arc", "cosine"])),
