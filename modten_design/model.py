@@ -580,6 +580,41 @@ class Model:
         ndarray, ``(p_size,)``.  Use :meth:`with_params` to swap blocks for casadi symbols.
         """
         spec = self.spec
+        L = self.layout
+        key = ("params", spec, None if stiffness is None else tuple(np.ravel(stiffness)),
+               None if torsion_stiffness is None else tuple(np.ravel(torsion_stiffness)))
+        cache = getattr(robot, "_cache", None)
+        base = cache.get(key) if cache is not None else None
+        if base is None:
+            base = self._robot_params(robot, stiffness, torsion_stiffness)
+            if cache is not None:
+                cache[key] = base
+        p = base.copy()
+        names = robot.tendon_names
+        for name, value in (tensions or {}).items():
+            p[L["tension"].start + names.index(name)] = value
+        for name, value in (pulls or {}).items():
+            p[L["pull"].start + names.index(name)] = value
+        if gravity is not None:
+            p[L["gravity"]] = gravity
+        if tip_force is not None:
+            p[L["tip_force"]] = tip_force
+        if tuple(f[0] for f in forces) != spec.force_modules:
+            raise ParameterError("forces do not match the model's force_modules")
+        if tuple(mm[0] for mm in moments) != spec.moment_modules:
+            raise ParameterError("moments do not match the model's moment_modules")
+        for k, f in enumerate(forces):
+            p[L["force"].start + 3 * k:L["force"].start + 3 * k + 3] = f[1]
+            p[L["force_point"].start + 3 * k:L["force_point"].start + 3 * k + 3] = f[2]
+        for k, mm in enumerate(moments):
+            p[L["moment"].start + 3 * k:L["moment"].start + 3 * k + 3] = mm[1]
+        if planar_axis is not None:
+            p[L["planar_axis"]] = planar_axis
+        return p
+
+    def _robot_params(self, robot, stiffness, torsion_stiffness) -> np.ndarray:
+        """The load-independent part of :meth:`params` (geometry, stiffness, obstacles)."""
+        spec = self.spec
         if robot.n_modules != spec.n or tuple(t.end_module for t in robot.tendons) != \
                 spec.tendon_ends or (spec.obstacle_kinds and tuple(
                     o.kind for o in robot.obstacles) != spec.obstacle_kinds):
@@ -600,26 +635,10 @@ class Model:
                 np.asarray(stiffness) * robot.torsion_stiffnesses() / robot.stiffnesses()
         p[L["tendon_radius"]] = [t.radius for t in robot.tendons]
         p[L["tendon_angle"]] = [t.angle for t in robot.tendons]
-        names = robot.tendon_names
-        for name, value in (tensions or {}).items():
-            p[L["tension"].start + names.index(name)] = value
-        for name, value in (pulls or {}).items():
-            p[L["pull"].start + names.index(name)] = value
         p[L["tendon_compliance"]] = [0.0 if t.stiffness is None else 1.0 / t.stiffness
                                      for t in robot.tendons]
-        p[L["gravity"]] = robot.gravity if gravity is None else gravity
-        if tip_force is not None:
-            p[L["tip_force"]] = tip_force
-        if tuple(f[0] for f in forces) != spec.force_modules:
-            raise ParameterError("forces do not match the model's force_modules")
-        if tuple(mm[0] for mm in moments) != spec.moment_modules:
-            raise ParameterError("moments do not match the model's moment_modules")
-        for k, f in enumerate(forces):
-            p[L["force"].start + 3 * k:L["force"].start + 3 * k + 3] = f[1]
-            p[L["force_point"].start + 3 * k:L["force_point"].start + 3 * k + 3] = f[2]
-        for k, mm in enumerate(moments):
-            p[L["moment"].start + 3 * k:L["moment"].start + 3 * k + 3] = mm[1]
-        p[L["planar_axis"]] = (0.0, 1.0, 0.0) if planar_axis is None else planar_axis
+        p[L["gravity"]] = robot.gravity
+        p[L["planar_axis"]] = (0.0, 1.0, 0.0)
         for j, o in enumerate(robot.obstacles if spec.obstacle_kinds else ()):
             s = L[f"obstacle{j}"]
             if o.kind == "plane":
@@ -757,16 +776,19 @@ class CompiledFunction:
             self._scatter.append((shape, np.asarray(r, int) * shape[1] + np.asarray(c, int),
                                   fn.nnz_out(i)))
         self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
-        self._inputs = [None] * fn.n_in()
+        self._inputs = []
+        for i, size in enumerate(self._sizes):
+            buf = np.zeros(max(size, 1))
+            self._inputs.append(buf)
+            self._arg[i] = buf.ctypes.data_as(DP)
 
     def __call__(self, *inputs):
         for i, x in enumerate(inputs):
-            a = np.ascontiguousarray(x, dtype=float)
-            if a.size != self._sizes[i]:
+            x = np.asarray(x, dtype=float).ravel()
+            if x.size != self._sizes[i]:
                 raise ParameterError(f"input {i} of {self.fn.name()} must have "
-                                     f"{self._sizes[i]} values, got {a.size}")
-            self._inputs[i] = a                      # keep alive during the call
-            self._arg[i] = a.ctypes.data_as(self._DP)
+                                     f"{self._sizes[i]} values, got {x.size}")
+            self._inputs[i][:x.size] = x
         if self._fn(self._arg, self._res, self._iwp, self._wp, 0) != 0:
             raise RuntimeError(f"{self.fn.name()} failed")
         out = []

@@ -93,8 +93,9 @@ class Shape:
     stable : bool or None
         None when stability could not be judged.
     stability_note : str
-    min_eigenvalue : float
-        Smallest eigenvalue of the (reduced) Hessian, N·m/rad.
+    hessian : ndarray
+        Symmetric (reduced) Hessian the stability is judged on, N·m/rad; its smallest
+        eigenvalue is ``min_eigenvalue``.
     residual : float
         Max-norm of the final residual (N·m for equilibrium rows, N for complementarity).
     iterations : int
@@ -121,18 +122,25 @@ class Shape:
     converged: bool
     stable: bool | None
     stability_note: str
-    min_eigenvalue: float
-    residual: float
-    iterations: int
-    planar: bool
-    q: np.ndarray
-    state: np.ndarray = field(repr=False)
+    hessian: np.ndarray = field(repr=False)
+    residual: float = float("nan")
+    iterations: int = 0
+    planar: bool = False
+    q: np.ndarray = None
+    state: np.ndarray = field(default=None, repr=False)
     warnings: tuple = ()
     key: tuple = field(default=(), repr=False)
 
     @property
     def n_modules(self) -> int:
         return len(self.theta)
+
+    @property
+    def min_eigenvalue(self) -> float:
+        """Smallest eigenvalue of the (reduced) Hessian, N·m/rad (inf if no freedom left)."""
+        if self.hessian.size == 0:
+            return float("inf")
+        return float(np.linalg.eigvalsh(self.hessian)[0])
 
     def points(self) -> np.ndarray:
         """Base top face, pivots and the tip, ``(n + 2, 3)`` m (for comparisons)."""
@@ -470,11 +478,15 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
     mask = tuple(nm in pulls for nm in names)
     sysd = model.system(mask, use_contact)
     nq, nd, nc, nz = model.q_size, sysd["nd"], sysd["nc"], sysd["nz"]
-    kref = float(np.median(p[model.layout["k_bend"]]))
-    rt = [t.radius for j, t in enumerate(robot.tendons) if mask[j]]
-    c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
-    c_g = kref / (0.5 * robot.total_length()) ** 2
-    sc = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
+    sc_key = ("scales", mask, nc)
+    sc = robot._cache.get(sc_key)
+    if sc is None:
+        # constraint rows in N: slack × k/r², gap × k/(L/2)² (typical stiffness, lengths)
+        kref = float(np.median(p[model.layout["k_bend"]]))
+        rt = [t.radius for j, t in enumerate(robot.tendons) if mask[j]]
+        c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
+        c_g = kref / (0.5 * robot.total_length()) ** 2
+        sc = robot._cache[sc_key] = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
     kkt_call, fwd_call = _callables(model, sysd, compiled)
     system = _System(kkt_call, nq, nz, sc)
 
@@ -569,12 +581,9 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
     lam = np.arctan2(np.hypot(dirs[0], dirs[1]), dirs[2])
     twist = np.zeros(n)
     if model.spec.twist:
-        prev = np.eye(3)
-        for i in range(n):
-            Ri = frames[i, :3, :3]
-            rel = prev.T @ Ri
-            twist[i] = _twist_angle(rel)
-            prev = Ri
+        Rs = frames[:, :3, :3]
+        prev = np.concatenate([np.eye(3)[None], Rs[:-1]])
+        twist = _twist_angles(np.einsum("nji,njk->nik", prev, Rs))
     names = robot.tendon_names
     L = model.layout
     tensions, slacks = {}, {}
@@ -616,11 +625,14 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
         Z = Vt[rank:].T
         Hs = Z.T @ Hs @ Z
     if Hs.size:
-        eig = np.linalg.eigvalsh(Hs)
-        min_eig = float(eig[0])
-        stable = bool(min_eig > 1e-10 * max(1e-300, float(np.max(np.abs(eig)))))
+        scale = max(1e-300, float(np.max(np.abs(np.diag(Hs)))))
+        try:        # positive definite (beyond round-off) ⇔ Cholesky succeeds
+            np.linalg.cholesky(Hs - 1e-10 * scale * np.eye(len(Hs)))
+            stable = True
+        except np.linalg.LinAlgError:
+            stable = False
     else:
-        min_eig, stable = float("inf"), True
+        stable = True
     if model.has_potential:
         note = "Hessian of the energy" + (" on the active constraints' tangent space"
                                           if len(rows) else "")
@@ -641,8 +653,26 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
                  tops=tops, tensions=tensions, slacks=slacks,
                  tendon_lengths={nm: float(ell[j]) for j, nm in enumerate(names)},
                  contacts=contacts, converged=True, stable=stable, stability_note=note,
-                 min_eigenvalue=min_eig, residual=float(res), iterations=int(its),
+                 hessian=Hs, residual=float(res), iterations=int(its),
                  planar=is_planar, q=q.copy(), state=z.copy(), warnings=tuple(warns), key=key)
+
+
+def _twist_angles(rel: np.ndarray) -> np.ndarray:
+    """Twist ψ of relative rotations ``(n, 3, 3)``: rel = R_min(d) R_z(ψ), rad ``(n,)``.
+
+    d = rel e_z; R_min = I + K + K²/(1 + d_z) with K = [(−d_y, d_x, 0)]×; ψ is the angle of
+    the first column of R_minᵀ rel (NaN for a joint folded back, d_z = −1).
+    """
+    d = rel[:, :, 2]
+    c = d[:, 2]
+    f = 1.0 / (1.0 + np.maximum(c, -1 + 1e-12))
+    # rows of R_min(d)ᵀ (R_min = I + K + K²/(1+c), K = [(−d_y, d_x, 0)]×)
+    r0 = np.column_stack([1 - d[:, 0] ** 2 * f, -d[:, 0] * d[:, 1] * f, -d[:, 0]])
+    r1 = np.column_stack([-d[:, 0] * d[:, 1] * f, 1 - d[:, 1] ** 2 * f, -d[:, 1]])
+    ex = rel[:, :, 0]
+    psi = np.arctan2(np.sum(r1 * ex, axis=1), np.sum(r0 * ex, axis=1))
+    psi[c <= -1 + 1e-12] = np.nan
+    return psi
 
 
 def _twist_angle(rel: np.ndarray) -> float:

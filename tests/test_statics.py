@@ -310,3 +310,13 @@ def test_impossible_load_raises_convergence_error():
     with pytest.raises(ConvergenceError, match="residual") as info:
         solve_shape(robot, pulls={"T1": 0.2})
     assert info.value.residual > 1e-6
+
+
+def test_compiled_model_gives_the_same_shape():
+    robot = make_robot(2, gravity=(0.0, 1.0, -9.81))
+    vm = solve_shape(robot, tensions={"T1": 2.0, "T2": 0.5})
+    with __import__("warnings").catch_warnings():
+        __import__("warnings").simplefilter("ignore", RuntimeWarning)   # no compiler: VM
+        cc = solve_shape(robot, tensions={"T1": 2.0, "T2": 0.5}, compiled=True)
+    np.testing.assert_allclose(cc.pivots, vm.pivots, atol=1e-14)
+    np.testing.assert_allclose(cc.lam, vm.lam, atol=1e-13)

@@ -1,0 +1,203 @@
+"""Benchmark of solve_shape beside MuJoCo's own static solve of the same model (issue 4).
+
+Run:  python benchmarks/bench_statics.py [--quick]
+Prints a table and writes benchmarks/results/statics.json.
+
+Cases (median wall time per solve, one process, 2-core machine):
+* 3D, the 10-module example robot (stiffness per section 0.45/0.26/0.14 N·m/rad, in the
+  published 2–8 N·mm/deg range), hanging with a sideways gravity component, T1 = 2.5 N,
+  T2 = 0.8 N: warm (started from the previous load case's shape, loads perturbed) and cold
+  (from straight); casadi's virtual machine and the compiled model.
+* planar: the same robot, T1 only, no gravity.
+* N = 10 / 30 / 100 uniform modules, 3D (T1, T2, gravity), cold and warm.
+* a sweep of 1,000 load cases (T1, T2 on a serpentine grid, warm started).
+* MuJoCo 3.x on the exported MJCF (ball joints: twist with k_t = k_b, so compared with
+  solve_shape(twist=True, torsion_stiffness=k)): Newton on qfrc_smooth with a finite-
+  difference Jacobian (mujoco_equilibrium), and damped settling by mj_step.
+Goals (issue 4): 3D 10-module warm <= 0.5 ms; >= 10x faster than MuJoCo; N = 100 <= 20 ms.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import time
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from modten_design.mjcf import mujoco_equilibrium, mujoco_joint_angles, robot_to_mjcf
+from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon, load_robot
+from modten_design.statics import solve_shape
+
+K = np.array([0.45] * 3 + [0.26] * 3 + [0.14] * 4)       # N·m/rad per section (assumed)
+GRAVITY = (0.0, 2.0, 9.81)                                # hanging, with a sideways part
+LOADS = {"T1": 2.5, "T2": 0.8}
+
+
+def example():
+    path = Path(str(files("modten_design.examples"))) / "modten10.toml"
+    return load_robot(path).with_stiffnesses(K).with_(gravity=GRAVITY)
+
+
+def uniform(n):
+    m = Module(JointSpec(0.024, stiffness=0.3), SegmentSpec(0.035, 0.03, 0.016))
+    tendons = tuple(Tendon(f"T{j + 1}", 0.011, math.radians(a), n - 1)
+                    for j, a in enumerate((0, 90, 180, 270)))
+    return Robot(f"uniform{n}", (m,) * n, tendons, gravity=GRAVITY)
+
+
+def timed(fn, repeat):
+    times = []
+    out = None
+    for i in range(repeat):
+        t = time.perf_counter()
+        out = fn(i)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out
+
+
+def bench_solver(robot, loads, repeat, **kw):
+    first_t = time.perf_counter()
+    ref = solve_shape(robot, tensions=loads, **kw)
+    first = time.perf_counter() - first_t
+
+    def perturbed(i):
+        return {k: v * (1 + 1e-3 * ((i % 7) - 3)) for k, v in loads.items()}
+
+    state = {"prev": ref}
+
+    def warm(i):
+        s = solve_shape(robot, tensions=perturbed(i), q0=state["prev"], **kw)
+        state["prev"] = s
+        return s
+
+    t_warm, s_warm = timed(warm, repeat)
+    t_cold, s_cold = timed(lambda i: solve_shape(robot, tensions=perturbed(i), **kw), repeat)
+    return {"first_s": first, "warm_ms": 1e3 * t_warm, "cold_ms": 1e3 * t_cold,
+            "iterations_warm": s_warm.iterations, "iterations_cold": s_cold.iterations,
+            "planar": ref.planar, "residual": ref.residual}
+
+
+def bench_sweep(robot, n_cases, **kw):
+    side = int(math.ceil(math.sqrt(n_cases)))
+    t1 = np.linspace(0.0, 4.0, side)
+    cases = []
+    for a, x in enumerate(t1):
+        row = np.linspace(0.0, 4.0, side)
+        for y in (row if a % 2 == 0 else row[::-1]):
+            cases.append({"T1": float(x), "T2": float(y)})
+    cases = cases[:n_cases]
+    prev = None
+    t = time.perf_counter()
+    for c in cases:
+        prev = solve_shape(robot, tensions=c, q0=prev, **kw)
+    total = time.perf_counter() - t
+    return {"cases": len(cases), "total_s": total, "per_case_ms": 1e3 * total / len(cases)}
+
+
+def bench_mujoco(robot, repeat):
+    import mujoco
+    m = mujoco.MjModel.from_xml_string(robot_to_mjcf(robot, LOADS))
+    d = mujoco.MjData(m)
+
+    def cold(i):
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        return mujoco_equilibrium(m, d)
+
+    t_cold, (qpos, its, res) = timed(cold, repeat)
+    q_eq = d.qpos.copy()
+
+    def warm(i):
+        d.qpos[:] = q_eq
+        d.ctrl[:] = [LOADS.get(t.name, 0.0) * (1 + 1e-3 * ((i % 7) - 3)) for t in robot.tendons]
+        return mujoco_equilibrium(m, d)
+
+    t_warm, _ = timed(warm, repeat)
+    # accuracy against our twist model
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco_equilibrium(m, d)
+    th, lam, _ = mujoco_joint_angles(m, d, robot.n_modules)
+    ours = solve_shape(robot, tensions=LOADS, twist=True, torsion_stiffness=K)
+    dm = np.column_stack([np.sin(lam) * np.cos(th), np.sin(lam) * np.sin(th), np.cos(lam)])
+    ds = np.column_stack([np.sin(ours.lam) * np.cos(ours.theta),
+                          np.sin(ours.lam) * np.sin(ours.theta), np.cos(ours.lam)])
+    err = float(np.degrees(np.arccos(np.clip(np.sum(dm * ds, axis=1), -1, 1))).max())
+    # settling by simulation
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    t = time.perf_counter()
+    steps = 0
+    while steps < 100000:
+        mujoco.mj_step(m, d)
+        steps += 1
+        if steps % 100 == 0:
+            th2, lam2, _ = mujoco_joint_angles(m, d, robot.n_modules)
+            if np.max(np.abs(lam2 - lam)) < math.radians(0.01) and np.max(np.abs(d.qvel)) < 1e-4:
+                break
+    settle = time.perf_counter() - t
+    return {"newton_cold_ms": 1e3 * t_cold, "newton_warm_ms": 1e3 * t_warm,
+            "newton_iterations": its, "max_axis_error_deg_vs_ours": err,
+            "settle_ms": 1e3 * settle, "settle_steps": steps, "timestep_s": m.opt.timestep}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, no N = 100")
+    ap.add_argument("-o", "--output", default=str(Path(__file__).parent / "results" /
+                                                  "statics.json"))
+    args = ap.parse_args(argv)
+    rep = 30 if args.quick else 200
+    robot = example()
+    res = {"machine": {"python": platform.python_version(), "processor": platform.machine(),
+                       "cpus": __import__("os").cpu_count()}, "cases": {}}
+    C = res["cases"]
+    C["3d_10_vm"] = bench_solver(robot, LOADS, rep)
+    C["3d_10_compiled"] = bench_solver(robot, LOADS, rep, compiled=True)
+    C["3d_10_twist_vm"] = bench_solver(robot, LOADS, rep, twist=True, torsion_stiffness=K)
+    C["3d_10_twist_compiled"] = bench_solver(robot, LOADS, rep, twist=True,
+                                             torsion_stiffness=K, compiled=True)
+    flat = robot.with_(gravity=(0.0, 0.0, 0.0))
+    C["planar_10_vm"] = bench_solver(flat, {"T1": 2.5}, rep)
+    C["planar_10_compiled"] = bench_solver(flat, {"T1": 2.5}, rep, compiled=True)
+    for n in ((10, 30) if args.quick else (10, 30, 100)):
+        C[f"3d_uniform_{n}_vm"] = bench_solver(uniform(n), LOADS, max(5, rep // (n // 10)))
+    C["sweep_1000_compiled"] = bench_sweep(robot, 1000, compiled=True)
+    C["sweep_1000_vm"] = bench_sweep(robot, 1000 if not args.quick else 200)
+    try:
+        C["mujoco_10"] = bench_mujoco(robot, max(10, rep // 5))
+    except ImportError:
+        C["mujoco_10"] = {"error": "mujoco not installed"}
+    mj = C["mujoco_10"]
+    if "newton_warm_ms" in mj:
+        res["speedup_vs_mujoco_newton"] = {
+            "warm_twist_compiled": mj["newton_warm_ms"] / C["3d_10_twist_compiled"]["warm_ms"],
+            "cold_twist_compiled": mj["newton_cold_ms"] / C["3d_10_twist_compiled"]["cold_ms"],
+            "warm_twist_vm": mj["newton_warm_ms"] / C["3d_10_twist_vm"]["warm_ms"],
+            "cold_twist_vm": mj["newton_cold_ms"] / C["3d_10_twist_vm"]["cold_ms"],
+        }
+    print(f"{'case':<24} {'warm ms':>9} {'cold ms':>9} {'its w/c':>8} {'first s':>8}")
+    for name, r in C.items():
+        if "warm_ms" in r:
+            print(f"{name:<24} {r['warm_ms']:>9.3f} {r['cold_ms']:>9.3f} "
+                  f"{r['iterations_warm']:>3}/{r['iterations_cold']:<4} {r['first_s']:>8.2f}")
+    for name in ("sweep_1000_compiled", "sweep_1000_vm"):
+        r = C[name]
+        print(f"{name:<24} {r['cases']} cases: {r['total_s']:.3f} s, "
+              f"{r['per_case_ms']:.3f} ms per case")
+    if "newton_warm_ms" in mj:
+        print(f"{'mujoco_10 Newton':<24} {mj['newton_warm_ms']:>9.3f} {mj['newton_cold_ms']:>9.3f}"
+              f"  settle by mj_step {mj['settle_ms']:.1f} ms ({mj['settle_steps']} steps); "
+              f"max axis difference to ours {mj['max_axis_error_deg_vs_ours']:.2e} deg")
+        print("speed-up vs MuJoCo Newton: " + ", ".join(
+            f"{k} {v:.1f}x" for k, v in res["speedup_vs_mujoco_newton"].items()))
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
