@@ -50,8 +50,9 @@ def _add_mesh_options(p):
                    help="do not engrave the neck diameter on the tabs")
     g.add_argument("--orientation", choices=("upright", "side"), default="upright",
                    help="print orientation for the overhang check")
-    g.add_argument("--bend-limit-deg", type=float, default=30.0, metavar="DEG",
-                   help="bend angle for the neck strain check (30 = the paper's FEA range)")
+    g.add_argument("--bend-limit-deg", type=float, default=None, metavar="DEG",
+                   help="bend angle for the neck strain check (default: the robot file's "
+                        "bend_limit_deg for 'set', else 30 = the paper's FEA range)")
     g.add_argument("--material", default="tpu95a",
                    help="material name (modten_design.material.MATERIALS)")
 
@@ -102,10 +103,12 @@ def _material(name: str):
 
 
 def _check_kwargs(args) -> dict:
-    if not math.isfinite(args.bend_limit_deg) or args.bend_limit_deg < 0:
-        raise ParameterError(f"--bend-limit-deg must be >= 0, got {args.bend_limit_deg}")
-    return dict(material=_material(args.material), bend_limit=args.bend_limit_deg * DEG,
-                orientation=args.orientation)
+    out = dict(material=_material(args.material), orientation=args.orientation)
+    if args.bend_limit_deg is not None:
+        if not math.isfinite(args.bend_limit_deg) or args.bend_limit_deg < 0:
+            raise ParameterError(f"--bend-limit-deg must be >= 0, got {args.bend_limit_deg}")
+        out["bend_limit"] = args.bend_limit_deg * DEG
+    return out
 
 
 def _mesh_kwargs(args) -> dict:
