@@ -509,10 +509,11 @@ def _seg_seg_dist(p1, q1, p2, q2):
 
 
 def _box_sdf(o, x):
+    """Signed distance of points ``x`` (k, 3) to a box, ``(k,)`` m."""
     R = np.asarray(o.rotation)
-    xl = R.T @ (x - np.asarray(o.center))
+    xl = (np.atleast_2d(x) - np.asarray(o.center)) @ R
     qv = np.abs(xl) - np.asarray(o.half_extents)
-    return float(np.linalg.norm(np.maximum(qv, 0)) + min(max(qv.max(), -np.inf), 0.0))
+    return np.linalg.norm(np.maximum(qv, 0), axis=1) + np.minimum(qv.max(axis=1), 0.0)
 
 
 def _clearance(obstacle, a, b, radius) -> float:
@@ -527,7 +528,8 @@ def _clearance(obstacle, a, b, radius) -> float:
         n, p0 = np.asarray(obstacle.normal), np.asarray(obstacle.point)
         return float(min(n @ (a - p0), n @ (b - p0))) - radius
     # box: dense sampling of the axis (the box SDF is convex along a line; 41 samples)
-    return min(_box_sdf(obstacle, a + s * (b - a)) for s in np.linspace(0, 1, 41)) - radius
+    pts = a + np.linspace(0, 1, 41)[:, None] * (b - a)
+    return float(_box_sdf(obstacle, pts).min()) - radius
 
 
 def _backbone(shape) -> np.ndarray:
@@ -668,11 +670,18 @@ def _forward(pc: _Case, robot, tensions, *, q0=None, counter=None):
     """Forward solve of a prepared case for ``robot``'s necks (solve_shape, contact on)."""
     from .statics import solve_shape
 
-    rc = robot.with_(obstacles=pc.robot.obstacles)
+    # Keep-out obstacles exert no force on a design that respects them (a shape with every
+    # gap >= 0 and zero contact forces is also the equilibrium with contact), so they are
+    # checked geometrically on the contact-free shape; wrap objects push: contact on.
+    wrap = [t.obstacle for t in pc.case.targets if t.kind == "wrap"]
+    rc = robot.with_(obstacles=tuple(wrap))
     if counter is not None:
         counter[0] += 1
+    if q0 is not None and getattr(q0, "key", None) is not None and not wrap and \
+            len(q0.q) != len(q0.state):
+        q0 = q0.q
     return solve_shape(rc, tensions=tensions, pulls=dict(pc.case.pulls), gravity=pc.gravity,
-                       tip_force=pc.tip_force, contact=True,
+                       tip_force=pc.tip_force, contact=bool(wrap),
                        planar=pc.axis is not None, q0=q0)
 
 
@@ -800,10 +809,11 @@ class _NLP:
         g_all, lbg, ubg = [], [], []
         self.blocks = []        # per (scenario, case): slices of q, Td, lam; free tension slice
         off = ng
-        free_slices = []
+        free_slices, tfs = [], []
         for ci, pc in enumerate(pcs):
             nf = len(pc.free)
             Tf = ca.SX.sym(f"Tf{ci}", nf)
+            tfs.append(Tf)
             X.append(Tf)
             lbx.append(np.array([pc.case.free_tensions[nm][0] for nm in pc.free]))
             ubx.append(np.array([min(pc.case.free_tensions[nm][1], tension_limit)
@@ -835,6 +845,7 @@ class _NLP:
                 k = law.stiffness((d_mm + ca.DM(np.asarray(delta_mm))) * MM)
                 T = ca.SX(ca.DM(pc.p[m.layout["tension"]]))
                 if pc.free:
+                    Tf = tfs[ci]
                     T = ca.vertcat(*[Tf[pc.free.index(nm)] if nm in pc.free else T[j]
                                      for j, nm in enumerate(pc.robot.tendon_names)])
                 p = m.with_params(pc.p, k_bend=k, tension=T)
@@ -1097,6 +1108,13 @@ def _vector_jacobian(evaluate_at, necks, base_results, h=0.01 * MM):
     return v0, spans, J
 
 
+def _robot_at(robot, necks):
+    """``robot`` with stiffness k(necks) from its law, extrapolated a little beyond the
+    fitted range (print-tolerance samples of a 7.0 mm neck reach 7.1 mm)."""
+    return robot.with_stiffnesses(robot.law().stiffness(np.asarray(necks, float),
+                                                        extrapolate=True))
+
+
 def _tolerance_report(robot, pcs, necks, free, base_results, delta, mc_samples, seed,
                       tolerance, dtol, counter, bend_limit, tension_limit, progress):
     n = robot.n_modules
@@ -1104,7 +1122,7 @@ def _tolerance_report(robot, pcs, necks, free, base_results, delta, mc_samples, 
     q0 = [r.shape for r in base_results]
 
     def at(d):
-        return evaluate_design(robot.with_necks(d), None, tolerance=tolerance,
+        return evaluate_design(_robot_at(robot, d), None, tolerance=tolerance,
                                direction_tolerance=dtol, free_tensions=free,
                                bend_limit=bend_limit, tension_limit=tension_limit, q0=q0,
                                counter=counter, _prepared=pcs)[0]
@@ -1132,7 +1150,7 @@ def _tolerance_report(robot, pcs, necks, free, base_results, delta, mc_samples, 
             if progress and s % 10 == 0:
                 progress(f"tolerance Monte Carlo {s}/{mc_samples}")
             d = necks + rng.uniform(-delta, delta, n)
-            res, _, good, _ = evaluate_design(robot.with_necks(d), None, tolerance=tolerance,
+            res, _, good, _ = evaluate_design(_robot_at(robot, d), None, tolerance=tolerance,
                                               direction_tolerance=dtol, free_tensions=free,
                                               bend_limit=bend_limit,
                                               tension_limit=tension_limit, q0=q0,
@@ -1335,8 +1353,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                 for ci, pc in enumerate(pcs) if pc.free}
 
     def evaluate(dg_, fr, q0=None):
-        d = np.clip(nlp.G @ dg_, lo, hi)
-        res, obj, ok, why = evaluate_design(robot.with_necks(d), None, tolerance=tolerance,
+        d = nlp.G @ dg_
+        res, obj, ok, why = evaluate_design(_robot_at(robot, d), None, tolerance=tolerance,
                                             direction_tolerance=direction_tolerance,
                                             free_tensions=free_dict(fr), bend_limit=bend_limit,
                                             tension_limit=tension_limit, q0=q0,
@@ -1386,13 +1404,18 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                 "+ local search")
             t0 = time.perf_counter()
             c0 = counter[0]
+            refine = None
+            if any(pc.free for pc in pcs):
+                def refine(dgc):
+                    return run_nlp(dgc, free_list, fix=dgc)[1]
             cand = _local_search(nlp, groups, catalog, max_types, dg, free_list, res, evaluate,
-                                 say, tolerance, direction_tolerance)
-            dl, rl, ol = cand
+                                 say, tolerance, direction_tolerance, refine)
+            dl, fl, ol = cand
             comparison["local"] = {"objective": ol, "time_s": time.perf_counter() - t0,
                                    "statics_solves": counter[0] - c0,
                                    "necks_mm": (nlp.G @ dl / MM).tolist()}
             best = ("local", dl)
+            best_free = fl
         if discrete in ("bonmin", "both"):
             say("catalog: bonmin (MINLP)")
             t0 = time.perf_counter()
@@ -1405,6 +1428,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                                         "necks_mm": (nlp.G @ db / MM).tolist()}
                 if best is None or rb[1] < comparison["local"]["objective"]:
                     best = ("bonmin", db)
+                    best_free = free_list
             else:
                 comparison["bonmin"] = {"objective": None, "time_s": time.perf_counter() - t0,
                                         "note": "bonmin found no feasible design"}
@@ -1415,7 +1439,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         dg = best[1]
         if any(pc.free for pc in pcs):
             say("re-tuning the free tensions for the catalog necks")
-            _, free_list, _, _ = run_nlp(dg, free_list, fix=dg)
+            _, free_list, _, _ = run_nlp(dg, best_free, fix=dg)
         res, obj, ok, why = evaluate(dg, free_list)
         d_full = nlp.G @ dg
         choice = [int(np.argmin(np.abs(catalog - v))) for v in d_full]
@@ -1455,7 +1479,7 @@ def _kmeans1d(x, k, iters=50):
 
 
 def _local_search(nlp, groups, catalog, max_types, dg, free_list, base_res, evaluate, say,
-                  tol, dtol, top=4, max_evals=400):
+                  tol, dtol, refine=None, top=4, max_evals=400):
     """Rounding + local search on the catalog; every candidate is forward-solved.
 
     1. Sensitivity J of the target error vector to each neck group (central differences of
@@ -1517,10 +1541,14 @@ def _local_search(nlp, groups, catalog, max_types, dg, free_list, base_res, eval
     scored.sort()
     seen = {}
 
+    frees = {}
+
     def true_obj(assign):
         key = tuple(assign)
         if key not in seen:
-            seen[key] = evaluate(catalog[list(key)], free_list, q_warm)[1]
+            fr = free_list if refine is None else refine(catalog[list(key)])
+            frees[key] = fr
+            seen[key] = evaluate(catalog[list(key)], fr, q_warm)[1]
         return seen[key]
 
     starts = []
@@ -1559,7 +1587,7 @@ def _local_search(nlp, groups, catalog, max_types, dg, free_list, base_res, eval
                 break
     say(f"local search done: objective {best_f:.4g} after {len(seen)} candidate designs")
     dbest = catalog[best_a]
-    return dbest, None, best_f
+    return dbest, frees.get(tuple(best_a), free_list), best_f
 
 
 def _bonmin(nlp, groups, catalog, max_types, dg, free_list, warm_shapes):

@@ -1,0 +1,124 @@
+"""``modten design``: choose the neck diameters for a task file (shape programming)."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ..units import DEG, MM, NMM_PER_DEG
+from ._common import RawDefaultsFormatter, check_writable, print_json
+
+EXAMPLE = """example:
+  modten design examples/reach_switch.toml -o out/reach
+  modten design examples/grasp_sphere.toml --json --monte-carlo 50
+"""
+
+
+def register(sub):
+    p = sub.add_parser(
+        "design", help="choose neck diameters so the robot meets a task's target shapes",
+        formatter_class=RawDefaultsFormatter, epilog=EXAMPLE,
+        description="Solve a design task (TOML: robot file, load cases, targets, limits, "
+                    "catalog) with IPOPT over the necks and every case's equilibrium, then "
+                    "check the design by independent forward solves.  Prints the necks per "
+                    "module, each case's target errors, the print-tolerance report and the "
+                    "time.  With -o writes the designed robot TOML, one PNG per case and, "
+                    "when the mesh generator is available, the STL joint set.  Exit status 1 "
+                    "when a target is not met.")
+    p.add_argument("task", metavar="TASK.toml", help="task file")
+    p.add_argument("-o", "--outdir", help="folder for the robot file, plots and joint set")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("--monte-carlo", type=int, default=None, metavar="N",
+                   help="forward-solved Monte Carlo samples of the print tolerance "
+                        "(default: the task's)")
+    p.add_argument("--no-stl", action="store_true", help="do not write the joint set")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from ..task import design_task, load_task
+
+    task = load_task(args.task)
+    out = Path(args.outdir) if args.outdir else None
+    files = []
+    if out is not None:
+        files = [out / f"{task.name}_robot.toml"] + [out / f"{task.name}_{c.name}.png"
+                                                     for c in task.cases]
+        for f in files:
+            check_writable(f, args.force)
+    t0 = time.perf_counter()
+
+    def progress(msg):
+        if not args.quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    over = {}
+    if args.monte_carlo is not None:
+        over["monte_carlo"] = args.monte_carlo
+    design = design_task(task, progress=progress, **over)
+    written = []
+    if out is not None:
+        from ..robot import save_robot
+        out.mkdir(parents=True, exist_ok=True)
+        robot = design.robot.with_(name=f"{task.robot.name}-{task.name}")
+        written.append(str(save_robot(robot, files[0], force=args.force)))
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from ..plotting.design import plot_design_case
+        for i, c in enumerate(task.cases):
+            if design.cases[i].shape is None:
+                continue
+            ax = plot_design_case(design, i, case=c)
+            ax.figure.savefig(files[1 + i], dpi=120, bbox_inches="tight")
+            plt.close(ax.figure)
+            written.append(str(files[1 + i]))
+        if not args.no_stl:
+            try:
+                from ..assembly import write_joint_set
+            except ImportError:
+                write_joint_set = None
+            if write_joint_set is not None:
+                progress("writing the STL joint set")
+                write_joint_set(design.robot, out / "joints", force=args.force)
+                written.append(str(out / "joints"))
+    elapsed = time.perf_counter() - t0
+    if args.json:
+        d = design.to_dict()
+        d["task"] = task.name
+        d["written"] = written
+        d["time_s"] = elapsed
+        print_json(d)
+        return 0 if design.success else 1
+    print(f"task {task.name}: {'SUCCESS' if design.success else 'NOT MET'} "
+          f"({design.stats['method']}, {design.stats['iterations']} IPOPT iterations, "
+          f"{design.stats['statics_solves']} statics solves, {elapsed:.2f} s)")
+    if not design.success:
+        print(f"reason: {design.reason}")
+    print(f"{'module':>6} {'neck_mm':>8} {'k_nmm_per_deg':>14} {'catalog':>8}")
+    for i, d in enumerate(design.necks):
+        cat = "" if design.catalog_choice is None else f"#{design.catalog_choice[i] + 1}"
+        print(f"{i + 1:>6} {d / MM:>8.3f} {design.stiffness[i] / NMM_PER_DEG:>14.3f} {cat:>8}")
+    print("types: " + ", ".join(f"{t / MM:g} mm" for t in design.types))
+    for c in design.cases:
+        ten = ", ".join(f"{k} {v:.3f} N" for k, v in c.tensions.items())
+        print(f"case {c.name}: max error {c.max_error_mm:.3f} mm, tensions {ten}")
+        if c.shape is not None:
+            print(f"  tip {[round(float(v), 2) for v in c.shape.tip / MM]} mm, largest bend "
+                  f"{c.shape.lam.max() / DEG:.1f}° (limit {design.bend_limit / DEG:.1f}°)")
+        for e in c.errors:
+            v = e.value / (MM if e.unit == "m" else DEG)
+            unit = "mm" if e.unit == "m" else "deg"
+            extra = ""
+            if e.kind == "keepout":
+                extra = f" (clearance {e.detail['clearance_mm']:.2f} mm)"
+            print(f"  {e.name:20s} {e.kind:10s} {v:9.3f} {unit} {'ok' if e.met else 'MISSED'}"
+                  f"{extra}")
+    if design.tolerance is not None:
+        print(design.tolerance.table())
+    for w in written:
+        print(f"wrote {w}")
+    print(f"time {elapsed:.2f} s")
+    return 0 if design.success else 1

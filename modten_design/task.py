@@ -1,0 +1,472 @@
+"""Design tasks in TOML: a robot file, load cases with targets, limits and manufacturing options.
+
+Units are in the key names (mm, deg, N); modules are 1-based as in robot files ("tip" = the
+last module).  A task file::
+
+    robot = "modten10.toml"           # relative to the task file
+    description = "..."
+
+    [design]                          # all optional
+    tolerance_mm = 0.5                # a length target is met within it
+    direction_tolerance_deg = 1.0
+    print_tolerance_mm = 0.1          # ±, for the tolerance report and the robust option
+    monte_carlo = 0                   # forward-solved samples in the tolerance report
+    robust = "expected"               # or "worst"; omit for the nominal design
+    robust_samples = 4
+    discrete = "local"                # catalogs: "local", "bonmin" or "both"
+    seed = 0
+
+    [limits]
+    tension_n = 20.0                  # free and displacement-controlled tensions
+    bend_deg = 30.0                   # default: robot bend limit and the neck strain limit
+
+    [manufacturing]
+    neck_range_mm = [3.0, 7.0]        # printable; inside the stiffness law's range
+    catalog_mm = [3.0, 3.5, 4.0]      # only these necks
+    max_types = 3                     # at most this many distinct necks
+    sections = [[1, 2, 3], [4, 5, 6]] # modules sharing one neck
+
+    [[case]]
+    name = "reach"
+    gravity = false                   # or true (the robot's) or [gx, gy, gz] m/s²
+    tensions_n = { T1 = 3.0 }
+    pulls_mm = { T2 = 4.0 }
+    free_tensions_n = { T3 = [0.0, 10.0] }
+    tip_force_n = [0.0, 0.0, 0.0]
+
+    [[case.target]]                   # or a top-level [[target]] with case = "reach"
+    kind = "point"                    # point | waypoints | direction | touch | keepout | wrap
+    module = "tip"
+    point_mm = [200.0, 0.0, 450.0]
+    weight = 1.0
+
+Target keys: point (module, point_mm); waypoints (points_mm = [[x, y, z], ...]);
+direction (module, direction); touch (module, point_mm); keepout (obstacle = {kind = ...,
+robot-file obstacle keys}, margin_mm); wrap (obstacle, modules = [...]).  Obstacles use the
+robot file's keys: sphere center_mm, radius_mm; box center_mm, half_extents_mm,
+rotation_deg; capsule a_mm, b_mm, radius_mm; plane point_mm, normal.
+
+Every error names the file, the table and the key.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError
+from .units import DEG, MM
+
+__all__ = ["Task", "load_task", "task_from_dict", "design_task"]
+
+_TOP = {"robot", "name", "description", "design", "limits", "manufacturing", "case", "target",
+        "stiffness"}
+_DESIGN = {"tolerance_mm", "direction_tolerance_deg", "print_tolerance_mm", "monte_carlo",
+           "robust", "robust_samples", "discrete", "seed", "max_iter"}
+_LIMITS = {"tension_n", "bend_deg"}
+_MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections"}
+_CASE = {"name", "gravity", "tensions_n", "pulls_mm", "free_tensions_n", "tip_force_n",
+         "target", "description"}
+_TARGET = {
+    "point": {"module", "point_mm"},
+    "waypoints": {"points_mm"},
+    "direction": {"module", "direction"},
+    "touch": {"module", "point_mm"},
+    "keepout": {"obstacle", "margin_mm"},
+    "wrap": {"obstacle", "modules"},
+}
+_TARGET_COMMON = {"kind", "name", "weight", "case", "description"}
+_REQUIRED = {"point": ("module", "point_mm"), "waypoints": ("points_mm",),
+             "direction": ("module", "direction"), "touch": ("point_mm",),
+             "keepout": ("obstacle",), "wrap": ("obstacle", "modules")}
+_OBST = {"sphere": {"center_mm", "radius_mm"}, "box": {"center_mm", "half_extents_mm"},
+         "capsule": {"a_mm", "b_mm", "radius_mm"}, "plane": {"point_mm", "normal"}}
+_OBST_OPTIONAL = {"box": {"rotation_deg"}}
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A parsed design task.
+
+    Attributes
+    ----------
+    name : str
+    path : Path or None
+    robot : Robot
+    robot_path : Path or None
+    cases : tuple of LoadCase
+    options : dict
+        Keyword arguments for :func:`~modten_design.design.design_necks`.
+    description : str
+    """
+
+    name: str
+    path: Path | None
+    robot: object
+    robot_path: Path | None
+    cases: tuple
+    options: dict = field(default_factory=dict)
+    description: str = ""
+
+
+def _check(table, allowed, where, source):
+    if not isinstance(table, dict):
+        raise ParameterError(f"{source}: {where} must be a table")
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ParameterError(f"{source}: unknown key {key!r} in {where}{hint}; allowed: "
+                                 f"{', '.join(sorted(allowed))}")
+
+
+def _num(v, key, where, source, *, positive=False, nonneg=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise ParameterError(f"{source}: {key} in {where} must be a finite number, got {v!r}")
+    v = float(v)
+    if positive and not v > 0:
+        raise ParameterError(f"{source}: {key} in {where} must be > 0, got {v!r}")
+    if nonneg and v < 0:
+        raise ParameterError(f"{source}: {key} in {where} must be >= 0, got {v!r}")
+    return v
+
+
+def _vec(v, key, where, source, n=3):
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise ParameterError(f"{source}: {key} in {where} must be a list of {n} numbers, got "
+                             f"{v!r}")
+    return np.array([_num(x, key, where, source) for x in v])
+
+
+def _int(v, key, where, source, lo=None):
+    if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo):
+        raise ParameterError(f"{source}: {key} in {where} must be an integer"
+                             f"{f' >= {lo}' if lo is not None else ''}, got {v!r}")
+    return v
+
+
+def _module(v, key, where, source, n):
+    if v == "tip":
+        return n - 1
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ParameterError(f"{source}: {key} in {where} must be a module number 1..{n} or "
+                             f"\"tip\", got {v!r}")
+    if not 1 <= v <= n:
+        raise ParameterError(f"{source}: {key} in {where} must be within 1..{n} (the robot has "
+                             f"{n} modules), got {v}")
+    return v - 1
+
+
+def _obstacle(o, where, source):
+    from .robot import Box, Capsule, Plane, Sphere
+
+    if not isinstance(o, dict):
+        raise ParameterError(f"{source}: obstacle in {where} must be a table "
+                             "{kind = ..., ...}")
+    kind = o.get("kind")
+    if kind not in _OBST:
+        raise ParameterError(f"{source}: obstacle kind in {where} must be one of "
+                             f"{', '.join(_OBST)}, got {kind!r}")
+    w = f"the obstacle of {where}"
+    _check(o, _OBST[kind] | _OBST_OPTIONAL.get(kind, set()) | {"kind"}, w, source)
+    for key in sorted(_OBST[kind]):
+        if key not in o:
+            raise ParameterError(f"{source}: missing key {key!r} in {w}")
+    v = lambda key: _vec(o[key], key, w, source) * MM  # noqa: E731
+    try:
+        if kind == "sphere":
+            return Sphere(v("center_mm"), _num(o["radius_mm"], "radius_mm", w, source,
+                                               positive=True) * MM)
+        if kind == "capsule":
+            return Capsule(v("a_mm"), v("b_mm"), _num(o["radius_mm"], "radius_mm", w, source,
+                                                      positive=True) * MM)
+        if kind == "plane":
+            return Plane(v("point_mm"), _vec(o["normal"], "normal", w, source))
+        rot = np.eye(3)
+        if "rotation_deg" in o:
+            ax, ay, az = _vec(o["rotation_deg"], "rotation_deg", w, source) * DEG
+            rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)],
+                           [0, math.sin(ax), math.cos(ax)]])
+            ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0],
+                           [-math.sin(ay), 0, math.cos(ay)]])
+            rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0],
+                           [0, 0, 1]])
+            rot = rz @ ry @ rx
+        return Box(v("center_mm"), v("half_extents_mm"), rot)
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: {w}: {exc}") from None
+
+
+def _target(t, where, source, n):
+    from .design import (DirectionTarget, KeepOut, PointTarget, TouchTarget,
+                         WaypointsTarget, WrapTarget)
+
+    if not isinstance(t, dict):
+        raise ParameterError(f"{source}: {where} must be a table")
+    kind = t.get("kind")
+    if kind not in _TARGET:
+        raise ParameterError(f"{source}: kind in {where} must be one of {', '.join(_TARGET)}, "
+                             f"got {kind!r}")
+    _check(t, _TARGET[kind] | _TARGET_COMMON, where, source)
+    for key in _REQUIRED[kind]:
+        if key not in t:
+            raise ParameterError(f"{source}: missing key {key!r} in {where} ({kind} target)")
+    name = t.get("name", "")
+    if not isinstance(name, str):
+        raise ParameterError(f"{source}: name in {where} must be a string")
+    w = _num(t.get("weight", 1.0), "weight", where, source, positive=True)
+    if kind == "point":
+        return PointTarget(_module(t["module"], "module", where, source, n),
+                           _vec(t["point_mm"], "point_mm", where, source) * MM, w, name)
+    if kind == "touch":
+        return TouchTarget(_module(t.get("module", "tip"), "module", where, source, n),
+                           _vec(t["point_mm"], "point_mm", where, source) * MM, w, name)
+    if kind == "direction":
+        d = _vec(t["direction"], "direction", where, source)
+        if not np.linalg.norm(d) > 0:
+            raise ParameterError(f"{source}: direction in {where} must be non-zero")
+        return DirectionTarget(_module(t["module"], "module", where, source, n), d, w, name)
+    if kind == "waypoints":
+        pts = t["points_mm"]
+        if not isinstance(pts, list) or not pts:
+            raise ParameterError(f"{source}: points_mm in {where} must be a non-empty list of "
+                                 "[x, y, z]")
+        return WaypointsTarget(np.array([_vec(p, "points_mm", where, source) for p in pts])
+                               * MM, w, name)
+    if kind == "keepout":
+        return KeepOut(_obstacle(t["obstacle"], where, source),
+                       _num(t.get("margin_mm", 0.0), "margin_mm", where, source,
+                            nonneg=True) * MM, name)
+    mods = t["modules"]
+    if not isinstance(mods, list) or not mods:
+        raise ParameterError(f"{source}: modules in {where} must be a non-empty list of module "
+                             "numbers")
+    return WrapTarget(_obstacle(t["obstacle"], where, source),
+                      tuple(_module(m, "modules", where, source, n) for m in mods), w, name)
+
+
+def _named(d, key, where, source, robot, *, scale=1.0, pair=False):
+    if key not in d:
+        return {}
+    table = d[key]
+    if not isinstance(table, dict):
+        raise ParameterError(f"{source}: {key} in {where} must be a table {{T1 = ...}}")
+    out = {}
+    for nm, v in table.items():
+        if nm not in robot.tendon_names:
+            raise ParameterError(f"{source}: unknown tendon {nm!r} in {key} of {where}; the "
+                                 f"robot has {', '.join(robot.tendon_names) or 'no tendons'}")
+        if pair:
+            if not isinstance(v, list) or len(v) != 2:
+                raise ParameterError(f"{source}: {key}.{nm} in {where} must be [lo, hi]")
+            lo_, hi_ = (_num(x, f"{key}.{nm}", where, source, nonneg=True) for x in v)
+            if lo_ > hi_:
+                raise ParameterError(f"{source}: {key}.{nm} in {where} needs lo <= hi, got "
+                                     f"{v}")
+            out[nm] = (lo_ * scale, hi_ * scale)
+        else:
+            out[nm] = _num(v, f"{key}.{nm}", where, source, nonneg=True) * scale
+    return out
+
+
+def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
+    """Build a :class:`Task` from the parsed TOML (see the module docstring)."""
+    from .design import LoadCase
+    from .robot import load_robot
+
+    if not isinstance(d, dict):
+        raise ParameterError(f"{source}: a task must be a table")
+    _check(d, _TOP, "the top-level table", source)
+    base = Path(base_dir) if base_dir is not None else Path(".")
+    if "robot" not in d:
+        raise ParameterError(f"{source}: missing key 'robot' (the robot file, relative to the "
+                             "task) in the top-level table")
+    if not isinstance(d["robot"], str):
+        raise ParameterError(f"{source}: robot in the top-level table must be a file name")
+    rpath = base / d["robot"]
+    if not rpath.is_file():
+        raise ParameterError(f"{source}: robot file {d['robot']!r} (key 'robot') not found at "
+                             f"{rpath}")
+    robot = load_robot(rpath)
+    n = robot.n_modules
+    opts: dict = {}
+
+    stiff = d.get("stiffness", {})
+    _check(stiff, {"law_file", "kind"}, "[stiffness]", source)
+    if "law_file" in stiff:
+        from .stiffness import StiffnessLaw
+        law = StiffnessLaw.load(base / str(stiff["law_file"]))
+        robot = robot.with_(stiffness_law=law)
+    elif "kind" in stiff:
+        from .stiffness import default_law
+        robot = robot.with_(stiffness_law=default_law(str(stiff["kind"])))
+
+    des = d.get("design", {})
+    _check(des, _DESIGN, "[design]", source)
+    if "tolerance_mm" in des:
+        opts["tolerance"] = _num(des["tolerance_mm"], "tolerance_mm", "[design]", source,
+                                 positive=True) * MM
+    if "direction_tolerance_deg" in des:
+        opts["direction_tolerance"] = _num(des["direction_tolerance_deg"],
+                                           "direction_tolerance_deg", "[design]", source,
+                                           positive=True) * DEG
+    if "print_tolerance_mm" in des:
+        opts["print_tolerance"] = _num(des["print_tolerance_mm"], "print_tolerance_mm",
+                                       "[design]", source, nonneg=True) * MM
+    for key in ("monte_carlo", "robust_samples", "seed", "max_iter"):
+        if key in des:
+            opts[key] = _int(des[key], key, "[design]", source, lo=0)
+    if "robust" in des:
+        if des["robust"] not in ("expected", "worst"):
+            raise ParameterError(f"{source}: robust in [design] must be \"expected\" or "
+                                 f"\"worst\", got {des['robust']!r}")
+        opts["robust"] = des["robust"]
+    if "discrete" in des:
+        if des["discrete"] not in ("local", "bonmin", "both"):
+            raise ParameterError(f"{source}: discrete in [design] must be \"local\", "
+                                 f"\"bonmin\" or \"both\", got {des['discrete']!r}")
+        opts["discrete"] = des["discrete"]
+
+    lim = d.get("limits", {})
+    _check(lim, _LIMITS, "[limits]", source)
+    if "tension_n" in lim:
+        opts["tension_limit"] = _num(lim["tension_n"], "tension_n", "[limits]", source,
+                                     positive=True)
+    if "bend_deg" in lim:
+        opts["bend_limit"] = _num(lim["bend_deg"], "bend_deg", "[limits]", source,
+                                  positive=True) * DEG
+
+    man = d.get("manufacturing", {})
+    _check(man, _MANUF, "[manufacturing]", source)
+    law = robot.law()
+    llo, lhi = law.range_mm
+    if "neck_range_mm" in man:
+        r = man["neck_range_mm"]
+        if not isinstance(r, list) or len(r) != 2:
+            raise ParameterError(f"{source}: neck_range_mm in [manufacturing] must be [lo, hi]")
+        lo, hi = (_num(x, "neck_range_mm", "[manufacturing]", source, positive=True) for x in r)
+        if not lo < hi:
+            raise ParameterError(f"{source}: neck_range_mm in [manufacturing] needs lo < hi, "
+                                 f"got {r}")
+        if lo < llo - 1e-9 or hi > lhi + 1e-9:
+            raise ParameterError(f"{source}: neck_range_mm in [manufacturing] {lo:g}–{hi:g} mm "
+                                 f"lies outside the stiffness law's range {llo:g}–{lhi:g} mm")
+        opts["neck_range"] = (lo * MM, hi * MM)
+    if "catalog_mm" in man:
+        c = man["catalog_mm"]
+        if not isinstance(c, list):
+            raise ParameterError(f"{source}: catalog_mm in [manufacturing] must be a list (mm)")
+        if not c:
+            raise ParameterError(f"{source}: catalog_mm in [manufacturing] is empty: give at "
+                                 "least one neck (mm)")
+        vals = [_num(x, "catalog_mm", "[manufacturing]", source, positive=True) for x in c]
+        rlo, rhi = (v / MM for v in opts.get("neck_range", (llo * MM, lhi * MM)))
+        for v in vals:
+            if v < rlo - 1e-9 or v > rhi + 1e-9:
+                raise ParameterError(f"{source}: catalog_mm in [manufacturing] has {v:g} mm, "
+                                     f"outside the usable range {rlo:g}–{rhi:g} mm (stiffness "
+                                     "law and neck_range_mm)")
+        opts["catalog"] = np.array(vals) * MM
+    if "max_types" in man:
+        opts["max_types"] = _int(man["max_types"], "max_types", "[manufacturing]", source,
+                                 lo=1)
+    if "sections" in man:
+        secs = man["sections"]
+        if not isinstance(secs, list) or not all(isinstance(s, list) and s for s in secs):
+            raise ParameterError(f"{source}: sections in [manufacturing] must be a list of "
+                                 "non-empty lists of module numbers")
+        seen = set()
+        out = []
+        for s in secs:
+            mods = tuple(_module(m, "sections", "[manufacturing]", source, n) for m in s)
+            if seen & set(mods):
+                raise ParameterError(f"{source}: sections in [manufacturing] list module "
+                                     f"{min(seen & set(mods)) + 1} twice")
+            seen |= set(mods)
+            out.append(mods)
+        opts["sections"] = out
+
+    cases_raw = d.get("case", [])
+    if not isinstance(cases_raw, list) or not cases_raw:
+        raise ParameterError(f"{source}: the task needs at least one [[case]]")
+    parsed = []
+    names = []
+    for j, c in enumerate(cases_raw, 1):
+        where = f"[[case]] #{j}"
+        _check(c, _CASE, where, source)
+        name = c.get("name")
+        if not isinstance(name, str) or not name:
+            raise ParameterError(f"{source}: missing key 'name' in {where}")
+        if name in names:
+            raise ParameterError(f"{source}: case name {name!r} used twice ([[case]] #{j})")
+        names.append(name)
+        where = f"[[case]] {name!r}"
+        g = c.get("gravity", True)
+        if isinstance(g, bool):
+            grav = g
+        else:
+            grav = _vec(g, "gravity", where, source)
+        targets = []
+        for k, t in enumerate(c.get("target", []), 1):
+            if isinstance(t, dict) and "case" in t and t["case"] != name:
+                raise ParameterError(f"{source}: case in {where} [[case.target]] #{k} is "
+                                     f"{t['case']!r}, not {name!r}")
+            targets.append(_target(t, f"{where} [[case.target]] #{k}", source, n))
+        parsed.append(dict(name=name, tensions=_named(c, "tensions_n", where, source, robot),
+                           pulls=_named(c, "pulls_mm", where, source, robot, scale=MM),
+                           free=_named(c, "free_tensions_n", where, source, robot, pair=True),
+                           gravity=grav,
+                           tip=(_vec(c["tip_force_n"], "tip_force_n", where, source)
+                                if "tip_force_n" in c else None),
+                           targets=targets))
+    for k, t in enumerate(d.get("target", []), 1):
+        where = f"[[target]] #{k}"
+        if not isinstance(t, dict) or "case" not in t:
+            raise ParameterError(f"{source}: missing key 'case' in {where} (the case it belongs "
+                                 "to)")
+        if t["case"] not in names:
+            raise ParameterError(f"{source}: case {t['case']!r} in {where} is not a [[case]] of "
+                                 f"this task (cases: {', '.join(names)})")
+        parsed[names.index(t["case"])]["targets"].append(_target(t, where, source, n))
+    cases = []
+    for p in parsed:
+        try:
+            cases.append(LoadCase(p["name"], tensions=p["tensions"], pulls=p["pulls"],
+                                  free_tensions=p["free"], gravity=p["gravity"],
+                                  tip_force=p["tip"], targets=tuple(p["targets"])))
+        except ParameterError as exc:
+            raise ParameterError(f"{source}: [[case]] {p['name']!r}: {exc}") from None
+        if not p["targets"]:
+            raise ParameterError(f"{source}: [[case]] {p['name']!r} has no targets")
+    name = d.get("name", Path(source).stem if source else "task")
+    return Task(str(name), Path(source) if source else None, robot, rpath, tuple(cases), opts,
+                str(d.get("description", "")))
+
+
+def load_task(path) -> Task:
+    """Read a task TOML file (see the module docstring)."""
+    try:
+        import tomllib
+    except ImportError:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"task file {str(path)!r} does not exist")
+    try:
+        with open(path, "rb") as fh:
+            d = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    return task_from_dict(d, source=str(path), base_dir=path.parent)
+
+
+def design_task(task: Task, *, progress=None, **overrides):
+    """Run :func:`~modten_design.design.design_necks` on a task (``overrides`` win)."""
+    from .design import design_necks
+
+    opts = {**task.options, **overrides}
+    return design_necks(task.robot, task.cases, progress=progress, **opts)
