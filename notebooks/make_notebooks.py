@@ -1,0 +1,847 @@
+"""Build the teaching notebooks from the plain Python/markdown source in this file.
+
+The notebooks are generated, not edited by hand, so that a review reads one Python file and a
+change regenerates them all the same way::
+
+    python notebooks/make_notebooks.py            # (re)write every notebook
+    python notebooks/make_notebooks.py 01 05      # only those whose name starts so
+    python notebooks/make_notebooks.py --check    # exit 1 if a committed notebook differs
+
+They are written WITHOUT outputs and execution counts (tests/test_notebooks.py checks this and
+runs each one with nbclient; the kernel runs with the working directory ``notebooks/``).  Cell
+ids are deterministic so that regenerating an unchanged notebook gives the same bytes.
+
+Each notebook's cells are a list of ``md(...)`` and ``code(...)`` below: edit them here.
+"""
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def md(text: str) -> tuple:
+    return ("markdown", textwrap.dedent(text).strip("\n"))
+
+
+def code(text: str) -> tuple:
+    return ("code", textwrap.dedent(text).strip("\n"))
+
+
+# The same first code cell in every notebook: paths relative to notebooks/ (the kernel's
+# working directory), with the installed package's copies as a fallback, and a timer.
+SETUP = code("""
+    import time
+    _t0 = time.perf_counter()
+
+    from importlib.resources import files
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    # The repository's data folders, seen from notebooks/ (the installed package carries copies)
+    FEA_DATA = Path("../fea_data")
+    if not FEA_DATA.is_dir():
+        FEA_DATA = Path(str(files("modten_design.fea_data")))
+    EXAMPLES = Path("../examples")
+    if not EXAMPLES.is_dir():
+        EXAMPLES = Path(str(files("modten_design.examples")))
+    print("FEA tables:", FEA_DATA.resolve())
+    print("examples:  ", EXAMPLES.resolve())
+""")
+
+FOOTER = code("""
+    print(f"notebook ran in {time.perf_counter() - _t0:.1f} s")
+""")
+
+
+# =============================================================================================
+# 01 from FEA curves to a stiffness law
+# =============================================================================================
+NB01 = [
+    md("""
+    # 01 · From FEA curves to a stiffness law
+
+    **Goal.** Turn the bundled finite-element (FE) moment–angle curves of the hourglass joint
+    into a law k(d) for the joint's bending stiffness against its neck diameter, check how
+    good that law is, and invert it to choose a neck for a wanted stiffness.
+
+    **Assumptions.**
+    - The FE tables in `fea_data/` follow the paper's protocol: one end face fixed, the other
+      rotated rigidly to 30° in 3° steps, geometrically nonlinear statics, reaction moment M
+      recorded at each step (`fea_data/sweep.json` and each file's header say how they were
+      made, mesh quality and boundary condition included).
+    - Like the paper, each joint is summarised by one number, the slope k of a line through the
+      origin M = kθ fitted over 0–30°. The curve is not exactly straight; we measure by how much.
+    - The joint material is TPU 95A (E = 26 MPa, ν = 0.47, `modten_design.material.TPU_95A`).
+    - A law is trusted only inside the range of necks it was fitted to (3–7 mm).
+
+    **Units.** Inside the package everything is SI: neck diameters in m, angles in rad,
+    moments in N·m, stiffness in N·m/rad. Tables and plots use mm, deg, N·mm and N·mm/deg,
+    and every such variable carries its unit in its name (`neck_mm`, `k_nmm_per_deg`).
+    1 N·mm/deg = 0.0573 N·m/rad.
+    """),
+    SETUP,
+    md("""
+    ## 1. Read the FE tables
+
+    `read_fea` reads a folder of tables (our CSV, or exports of FE tools with the units in
+    the column names) and returns SI curves, one per neck, sorted by neck diameter.
+    """),
+    code("""
+    import json
+
+    from modten_design.fea_io import read_fea
+    from modten_design.units import DEG, MM, NMM, NMM_PER_DEG
+
+    sweep = read_fea(FEA_DATA)
+    print(f"{len(sweep)} necks:", np.round(sweep.necks / MM, 2).tolist(), "mm")
+    meta = sweep.curves[0].metadata
+    for key in ("source", "quality", "bc", "protocol"):
+        if key in meta:
+            print(f"{key:>9}: {meta[key]}")
+    summary = FEA_DATA / "sweep.json"
+    if summary.is_file():
+        info = json.loads(summary.read_text())
+        print("made by:  ", info.get("command", "?"))
+    """),
+    code("""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for curve in sweep:
+        ax.plot(curve.angle / DEG, curve.moment / NMM, "o-", ms=3,
+                label=f"{curve.neck_mm:g} mm")
+    ax.set_xlabel("bend angle θ [deg]")
+    ax.set_ylabel("reaction moment M [N·mm]")
+    ax.set_title("FE moment–angle curves, one per neck")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, title="neck")
+    plt.show()
+    """),
+    md("""
+    ## 2. One number per joint: M = kθ
+
+    `fit_joint_stiffness` fits a line through the origin to each curve (the paper's method) and
+    also fits M = k₁θ + k₃θ³, whose cubic term measures the nonlinearity:
+    `nonlinearity = k₃ θ_max² / k₁` is the relative size of the cubic term at 30°.
+    """),
+    code("""
+    from modten_design.stiffness import fit_joint_stiffness
+
+    joints = fit_joint_stiffness(sweep)
+    print(f"{'neck mm':>8} {'k N·mm/deg':>11} {'±1.96 se':>9} {'R²':>7} {'k1 N·mm/deg':>12}"
+          f" {'cubic at 30°':>13}")
+    for j in joints:
+        print(f"{j.neck_mm:8.2f} {j.k_nmm_per_deg:11.4f} {1.96 * j.stderr / NMM_PER_DEG:9.4f}"
+              f" {j.r2:7.4f} {j.k1 / NMM_PER_DEG:12.4f} {j.nonlinearity:13.1%}")
+    """),
+    md("""
+    ## 3. How nonlinear is a joint?
+
+    If M = kθ held exactly, the secant stiffness M/θ would be flat. Plotting M/θ divided by the
+    fitted k shows how the joint stiffens with the bend, and the residual M − kθ shows what the
+    single number throws away. A linear law is then an average over 0–30°: it is too stiff
+    for small bends and too soft near 30°.
+    """),
+    code("""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for curve, j in zip(sweep, joints):
+        th, m = curve.angle, curve.moment
+        keep = th > 0
+        a1.plot(th[keep] / DEG, m[keep] / th[keep] / j.stiffness, "o-", ms=3,
+                label=f"{j.neck_mm:g} mm")
+        a2.plot(th / DEG, (m - j.stiffness * th) / NMM, "o-", ms=3)
+    a1.axhline(1.0, color="k", lw=0.8)
+    a1.set_xlabel("bend angle θ [deg]")
+    a1.set_ylabel("secant stiffness (M/θ) / k")
+    a1.set_title("stiffening with the bend")
+    a1.legend(fontsize=7, ncol=2, title="neck")
+    a2.axhline(0.0, color="k", lw=0.8)
+    a2.set_xlabel("bend angle θ [deg]")
+    a2.set_ylabel("residual M − kθ [N·mm]")
+    a2.set_title("what the linear fit leaves out")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    plt.show()
+    worst = max(joints, key=lambda j: j.nonlinearity)
+    print(f"largest cubic term: {worst.nonlinearity:.0%} of the linear one at 30° "
+          f"(neck {worst.neck_mm:g} mm)")
+    """),
+    md("""
+    ## 4. A law k(d): quadratic, power or series?
+
+    Three candidate laws (coefficients act on d in mm and give N·mm/deg):
+
+    | kind | formula | why |
+    |---|---|---|
+    | quadratic | k = c₀ + c₁d + c₂d² | the paper's fit; an interpolant only |
+    | power | k = c dⁿ | a notch hinge scales as d^3.5, a prismatic neck as d⁴ |
+    | series | 1/k = 1/(c dⁿ) + 1/k_s | the hinge in series with a fixed compliance |
+
+    `compare_laws` fits all three and ranks them by leave-one-out (LOO) error: each neck is
+    predicted by a law fitted to the others, which penalises a law that merely bends through
+    the points. Among monotone laws the one with the smallest LOO error wins.
+    """),
+    code("""
+    from modten_design.plotting.stiffness import plot_stiffness_law
+    from modten_design.stiffness import compare_laws
+
+    comparison = compare_laws(joints)
+    print(comparison.table())
+    law = comparison.best
+    print(f"\\nbest: {law.kind}, coefficients {np.round(law.coefficients, 5).tolist()}, "
+          f"range {law.range_mm[0]:g}–{law.range_mm[1]:g} mm")
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    plot_stiffness_law(law, joints, others=comparison.laws, ax=a1)
+    a1.set_title("k(d): FE points, laws, published figures")
+    d = np.array([j.neck_diameter for j in joints])
+    k = np.array([j.stiffness for j in joints])
+    for other in comparison.laws:
+        dd = np.linspace(*other.range, 100)
+        a2.plot(dd / MM, other.stiffness(dd) / NMM_PER_DEG, lw=1, label=other.kind)
+    a2.plot(d / MM, k / NMM_PER_DEG, "ko", ms=4, label="FE, M = kθ")
+    a2.set_xscale("log")
+    a2.set_yscale("log")
+    for axis in (a2.xaxis, a2.yaxis):
+        axis.set_major_formatter(plt.ScalarFormatter())
+        axis.set_minor_formatter(plt.NullFormatter())
+    a2.set_xlabel("neck diameter d [mm] (log)")
+    a2.set_ylabel("k [N·mm/deg] (log)")
+    a2.set_title("log–log: the slope is the exponent n")
+    a2.grid(alpha=0.3, which="both")
+    a2.legend(fontsize=8)
+    plt.show()
+    slope = np.polyfit(np.log(d), np.log(k), 1)[0]
+    print(f"apparent exponent of the FE data (log–log slope): n ≈ {slope:.2f}")
+    """),
+    md("""
+    ### Outside the data the laws part ways
+
+    Inside 3–7 mm the three laws agree to a few hundredths of a N·mm/deg. Outside, a quadratic
+    can turn round (a thinner neck that is *stiffer*), while the physical laws stay monotone.
+    `law.stiffness(d)` refuses to extrapolate unless asked (`extrapolate=True`), and the
+    design code keeps necks inside `law.range`.
+    """),
+    code("""
+    from modten_design.errors import ParameterError
+
+    wide = np.linspace(1.0, 10.0, 200) * MM
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for other in comparison.laws:
+        ax.plot(wide / MM, other.stiffness(wide, extrapolate=True) / NMM_PER_DEG,
+                label=other.kind)
+    ax.axvspan(*law.range_mm, color="0.9", label="fitted range")
+    ax.plot(d / MM, k / NMM_PER_DEG, "ko", ms=4)
+    ax.set_xlabel("neck diameter d [mm]")
+    ax.set_ylabel("k [N·mm/deg]")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    plt.show()
+    try:
+        law.stiffness(9 * MM)
+    except ParameterError as exc:
+        print("ParameterError:", exc)
+    """),
+    md("""
+    ## 5. A physics check: beam theory
+
+    An independent estimate needs no FE at all. Euler–Bernoulli beam theory integrates the
+    compliance of the hourglass, C = ∫ dz / (E I(z)), and the closed-form notch-hinge formula
+    k ≈ E d^3.5 / (20 √R) uses only the throat's curvature radius R (physics.md). The FE data
+    should be of the same order; how far it departs measures what beam theory leaves out
+    (shear in a short, thick joint, the 30° large-deflection stiffening seen above, and the
+    boundary condition of the FE model). Compare beam theory both with the fitted k (an
+    average over 0–30°) and with k₁, the small-angle slope of the cubic fit: beam theory is a
+    small-deflection theory, so k₁ is the fair comparison.
+    """),
+    code("""
+    from modten_design.joint import reference_joint
+    from modten_design.material import TPU_95A
+
+    E = TPU_95A.youngs_modulus
+    print(f"{'neck mm':>8} {'FE k':>7} {'FE k1':>7} {'beam':>7} {'notch':>7} {'k/beam':>7}"
+          f" {'k1/beam':>8}   [N·mm/deg]")
+    for j in joints:
+        geom = reference_joint(j.neck_mm)
+        kb, kn = geom.beam_stiffness(E), geom.notch_stiffness(E)
+        print(f"{j.neck_mm:8.2f} {j.k_nmm_per_deg:7.3f} {j.k1 / NMM_PER_DEG:7.3f} "
+              f"{kb / NMM_PER_DEG:7.3f} {kn / NMM_PER_DEG:7.3f} {j.stiffness / kb:7.2f} "
+              f"{j.k1 / kb:8.2f}")
+    """),
+    md("""
+    ## 6. Invert the law: which neck for a wanted stiffness?
+
+    Because the law is monotone over its range, `law.neck_for(k)` has one answer (found by
+    bracketing root search). A stiffness the range cannot give is refused with a message that
+    says the reachable range.
+    """),
+    code("""
+    klo, khi = law.stiffness_range
+    print(f"reachable: {klo / NMM_PER_DEG:.3f}–{khi / NMM_PER_DEG:.3f} N·mm/deg")
+    for k_nmm_per_deg in (0.5, 1.0, 2.0, 4.0):
+        k_want = k_nmm_per_deg * NMM_PER_DEG
+        if not klo <= k_want <= khi:
+            continue
+        neck = law.neck_for(k_want)
+        back = law.stiffness(neck)
+        print(f"k = {k_nmm_per_deg:4.1f} N·mm/deg  ->  neck {neck / MM:.3f} mm "
+              f"(round trip {back / NMM_PER_DEG:.6f})")
+        assert abs(back - k_want) < 1e-9 * k_want
+    try:
+        law.neck_for(20 * NMM_PER_DEG)
+    except ParameterError as exc:
+        print("ParameterError:", exc)
+    """),
+    md("""
+    ## 7. How sure are we? The confidence band
+
+    `law.band(d, level)` propagates the covariance of the fitted coefficients (delta method,
+    Student t). It only covers the *fit* uncertainty, given these FE points; the model error of
+    the FE itself (mesh, boundary condition, material) is not in it, and neither is the
+    printer. For the printer we ask what a ±0.1 mm neck error does to k: the slope dk/dd turns
+    a neck tolerance into a stiffness tolerance.
+    """),
+    code("""
+    necks_mm = np.array([3.0, 4.0, 5.0, 6.0, 7.0])
+    necks = necks_mm * MM
+    lo, hi = law.band(necks, 0.95)
+    kk = law.stiffness(necks)
+    dk = law.slope(necks) * 0.1 * MM
+    print(f"{'neck mm':>8} {'k':>8} {'95% band ±':>11} {'k change per ±0.1 mm neck':>27}")
+    for i, dm in enumerate(necks_mm):
+        print(f"{dm:8.1f} {kk[i] / NMM_PER_DEG:8.3f} {(hi[i] - lo[i]) / 2 / NMM_PER_DEG:11.4f}"
+              f" {dk[i] / NMM_PER_DEG:10.3f} N·mm/deg = {dk[i] / kk[i]:6.1%}")
+    """),
+    md("""
+    ## 8. The published 2 → 8 N·mm/deg, and why ours differs
+
+    The only stiffness figures the ModTen authors published (project page, quoted in
+    `shared/reference/modten_release.md`): across necks of 3 to 7 mm "the fitted stiffness
+    rises from roughly 2 to 8 N·mm/deg". That is a ratio k₇/k₃ ≈ 4, an apparent exponent
+    n = ln 4 / ln(7/3) ≈ 1.6. A neck-dominated hinge scales as d^3.5 to d⁴ (k₇/k₃ ≈ 17–21,
+    physics.md), and so does our FE data. The hourglass itself (end diameter, length, profile)
+    was never published, so our reference joint is a reconstruction, and nobody has published
+    why the paper's trend is so flat. Candidates (physics.md): a compliance in series with the
+    neck (the "series" law can express it), strain stiffening of thin necks at 30°, a
+    geometry that changed with the neck, or a different boundary condition. The next cell
+    puts numbers on the gap; if `fea_data/README.md` (written with the FE sweep) explains it
+    further, its text is printed.
+    """),
+    code("""
+    from modten_design.stiffness import PUBLISHED_RANGE
+
+    (d3, d7), (k3_pub, k7_pub) = PUBLISHED_RANGE["neck_mm"], PUBLISHED_RANGE["k_nmm_per_deg"]
+    k3, k7 = (law.stiffness(x * MM) / NMM_PER_DEG for x in (d3, d7))
+    n_pub = np.log(k7_pub / k3_pub) / np.log(d7 / d3)
+    n_ours = np.log(k7 / k3) / np.log(d7 / d3)
+    print(f"{'':>12} {'k(3 mm)':>8} {'k(7 mm)':>8} {'k7/k3':>6} {'n':>5}   [N·mm/deg]")
+    print(f"{'published':>12} {k3_pub:8.2f} {k7_pub:8.2f} {k7_pub / k3_pub:6.1f} {n_pub:5.2f}")
+    print(f"{'our FE law':>12} {k3:8.2f} {k7:8.2f} {k7 / k3:6.1f} {n_ours:5.2f}")
+    print(f"ratio ours/published: {k3 / k3_pub:.2f} at 3 mm, {k7 / k7_pub:.2f} at 7 mm")
+    print("source of the published figures:", PUBLISHED_RANGE["source"])
+
+    readme = FEA_DATA / "README.md"
+    if readme.is_file():
+        print("\\n--- fea_data/README.md ---\\n")
+        print(readme.read_text())
+    else:
+        print("\\n(fea_data/README.md is not there yet)")
+    """),
+    md("""
+    ## 9. Save the law, load it back
+
+    A law is a small JSON file (N·mm/deg and mm, named so) that robot files can point to
+    (`[stiffness] law_file = ...`). We write it into a temporary folder, never into the
+    repository.
+    """),
+    code("""
+    import tempfile
+
+    from modten_design.stiffness import StiffnessLaw
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = law.save(Path(tmp) / "law.json")
+        again = StiffnessLaw.load(path)
+        print(path.read_text()[:400], "...")
+    assert again.kind == law.kind
+    assert np.allclose(again.stiffness(necks), law.stiffness(necks), rtol=1e-12)
+    """),
+    md("""
+    ## What to take away
+
+    - One stiffness per joint is an average: these joints stiffen noticeably by 30°, so a
+      shape predicted with k is best near mid-range bends.
+    - Pick a law by how well it *predicts* (leave-one-out), not by how well it fits, and never
+      use a quadratic outside its data.
+    - The fit band is narrow; a ±0.1 mm print error on the neck is the larger uncertainty.
+    - Our reconstructed joint does not reproduce the published 2 → 8 N·mm/deg trend; anything
+      designed with it is a design for *our* joint.
+    """),
+    FOOTER,
+]
+
+
+# =============================================================================================
+# 04 from a design to printable joints
+# =============================================================================================
+NB04 = [
+    md("""
+    # 04 · From a design to printable joints
+
+    **Goal.** Take the neck diameters of a robot (or of a design) to files a slicer accepts:
+    mesh one joint, check that the mesh is printable and has the neck we asked for, make the
+    whole joint set of the 10-module robot with counts and a build plate, and render it.
+
+    **Assumptions.**
+    - Every joint is the package's one parametric hourglass (`HourglassJoint`): a solid of
+      revolution with a circular-arc waist, 12 mm ends, a 24 mm body and dovetail tabs. The
+      paper did not publish its joint, so this reference geometry is a reconstruction
+      (`modten_design.joint.reference_joint`).
+    - FDM printing in TPU 95A at 100 % infill with a 0.4 mm nozzle: walls ≥ one nozzle width,
+      overhangs over 45° from vertical need support, the neck is bent across the layers (the
+      weak direction), so its peak strain at the bend limit (30°) is checked against the
+      across-layer elongation at break (physics.md, "Printability").
+    - The print tolerance (±0.2 mm) is not modelled in the mesh; notebook 01 shows what it does
+      to the stiffness.
+
+    **Units.** The API is SI (m, rad). Meshes are in **mm**, because slicers expect mm; the
+    print report's fields carry their unit in their name (`neck_measured_mm`, `mass_g`).
+    """),
+    SETUP,
+    md("""
+    ## 1. One joint: geometry first
+
+    The geometry knows its own analytic properties: volume and mass, the overhang of its
+    waist for an upright print, and the beam-theory peak strain at a bend angle.
+    """),
+    code("""
+    from modten_design.joint import reference_joint
+    from modten_design.units import DEG, MM
+
+    joint = reference_joint(4.5)
+    print(joint)
+    print(f"volume {joint.volume() / MM**3:.1f} mm³, mass {joint.mass() * 1e3:.2f} g, "
+          f"waist overhang {joint.max_overhang_deg():.1f}° from vertical, "
+          f"peak neck strain at 30°: {joint.peak_surface_strain(30 * DEG):.3f}")
+
+    # the meridian r(z): the profile that is revolved
+    z, r = joint.meridian(64).T
+    fig, ax = plt.subplots(figsize=(3, 4))
+    ax.plot(r / MM, z / MM, "k")
+    ax.plot(-r / MM, z / MM, "k")
+    ax.set_aspect("equal")
+    ax.set_xlabel("r [mm]")
+    ax.set_ylabel("z [mm]")
+    ax.set_title("meridian, neck 4.5 mm")
+    plt.show()
+    """),
+    md("""
+    Unprintable geometries never get this far: the constructor refuses them with a
+    `GeometryError` that says what is wrong.
+    """),
+    code("""
+    from modten_design.errors import GeometryError
+
+    for bad in (dict(neck_mm=0.6), dict(neck_mm=13.0)):
+        try:
+            reference_joint(**bad)
+        except GeometryError as exc:
+            print(f"{bad}: GeometryError: {exc}")
+    """),
+    md("""
+    ## 2. Mesh it
+
+    `mesh_joint` revolves the profile (sampled so that no facet strays more than the chord
+    tolerance from the true surface), unites the dovetail tabs and engraves the neck diameter
+    on both tabs, with manifold3d's exact booleans. The result is a `JointMesh` holding a
+    `trimesh.Trimesh` in mm.
+    """),
+    code("""
+    from modten_design.cad import mesh_joint
+    from modten_design.plotting.joint import plot_joint_mesh
+
+    t = time.perf_counter()
+    jm = mesh_joint(joint)
+    print(f"meshed in {time.perf_counter() - t:.2f} s: {len(jm.mesh.faces)} triangles, "
+          f"{jm.circular_segments} sides, chord tolerance {jm.chord_tolerance / MM:.3f} mm, "
+          f"marking {jm.marking!r}")
+    print(f"mesh volume {jm.volume / MM**3:.1f} mm³ vs analytic {jm.expected_volume / MM**3:.1f}"
+          f" mm³ ({jm.volume / jm.expected_volume - 1:+.3%})")
+    fig = plt.figure(figsize=(5, 5))
+    plot_joint_mesh(jm, ax=fig.add_subplot(projection="3d"))
+    plt.show()
+    """),
+    md("""
+    ## 3. Check it for printing
+
+    `check_print` measures the *mesh*, not the parameters: topology (watertight, wound, one
+    body), the neck diameter measured back by slicing, the thinnest wall by ray casting, the
+    overhangs for a print orientation, the volume and mass, and the strain check. Hard failures
+    go to `problems`, things a slicer can live with (support) to `warnings`.
+    """),
+    code("""
+    from modten_design.printcheck import check_print
+
+    report = check_print(jm)
+    print(report.to_text())
+    assert report.ok and abs(report.neck_error_mm) < 0.05
+    """),
+    md("""
+    The overhang warning comes from the tabs' flat undersides and the flaring waist. Printed on
+    its side, the waist becomes a bridge: compare the two orientations. (Which to choose also
+    depends on the layer direction: upright, the bending strain runs across the layers.)
+    """),
+    code("""
+    for orientation in ("upright", "side"):
+        rep = check_print(jm, orientation=orientation)
+        print(f"{orientation:>8}: max overhang {rep.max_overhang_deg:5.1f}°, body "
+              f"{rep.body_max_overhang_deg:5.1f}°, {rep.overhang_area_mm2:6.1f} mm² over 45°")
+    """),
+    md("""
+    ## 4. The joint set of a robot
+
+    A robot file lists necks per module (here the 10-module robot of the paper, three sections
+    of 7, 5 and 3.5 mm; a design from notebook 03 gives the same kind of file). `joint_set`
+    groups them into distinct parts with counts; `write_joint_set` meshes and checks each part,
+    writes one STL per part, a build-plate layout and a JSON report. Everything goes into a
+    temporary folder.
+    """),
+    code("""
+    import json
+    import tempfile
+
+    from modten_design.assembly import joint_set, write_joint_set
+    from modten_design.robot import load_robot
+
+    robot = load_robot(EXAMPLES / "modten10.toml")
+    print(joint_set(robot).to_text())
+
+    tmp = tempfile.TemporaryDirectory()
+    outdir = Path(tmp.name)
+    t = time.perf_counter()
+    jset = write_joint_set(robot, outdir, plate=(180 * MM, 180 * MM))
+    print(f"\\nwritten in {time.perf_counter() - t:.2f} s")
+    print(jset.to_text())
+    print("files:", sorted(p.name for p in outdir.iterdir()))
+    report = json.loads(Path(jset.report_file).read_text())
+    print("report: total", report["total_joints"], "joints,", report["distinct"], "distinct, ok:",
+          report["ok"])
+    """),
+    md("""
+    The STL can be read back to check that what a slicer will see is what we checked.
+    """),
+    code("""
+    from modten_design.cad import load_mesh
+
+    part = jset.parts[0]
+    back = load_mesh(part.file)
+    rep = check_print(back, part.joint)
+    print(f"{Path(part.file).name}: watertight {back.is_watertight}, "
+          f"neck measured {rep.neck_measured_mm:.3f} mm, ok {rep.ok}")
+
+    plate = load_mesh(jset.plates[0]["file"])
+    fig = plt.figure(figsize=(6, 5))
+    plot_joint_mesh(plate, ax=fig.add_subplot(projection="3d"), title="build plate 1",
+                    elev=55, azim=-60)
+    plt.show()
+    """),
+    md("""
+    ## 5. Render the assembly in a pose
+
+    `preview_scene` builds a 3D scene of a solved shape: segments as cylinders, each joint's
+    mesh bent with the pose, tendons as thin tubes; the joints are coloured by neck. (It is a
+    picture: the mesh is coarser than for printing. `write_preview` saves the same scene as GLB
+    for any glTF viewer.)
+    """),
+    code("""
+    from modten_design.assembly import preview_scene
+    from modten_design.plotting.joint import plot_scene
+    from modten_design.statics import solve_shape
+
+    shape = solve_shape(robot, tensions={"T1": 1.0})
+    print(f"T1 = 1 N: converged {shape.converged}, largest bend "
+          f"{np.degrees(shape.lam.max()):.1f}°")
+    scene = preview_scene(robot, shape)
+    fig = plt.figure(figsize=(6, 6))
+    plot_scene(scene, ax=fig.add_subplot(projection="3d"),
+               title="modten-10 under T1 = 1 N", elev=5, azim=-90)
+    plt.show()
+    """),
+    code("""
+    tmp.cleanup()   # the temporary folder and its STLs go away
+    """),
+    md("""
+    ## What to take away
+
+    - The mesh is checked by measuring it: the neck is sliced back out, not assumed.
+    - A joint set is a list of distinct parts with counts and the modules they go in; the
+      files are named by neck, and the neck is engraved on the part.
+    - Overhang and layer direction pull in different directions; the report gives both.
+    """),
+    FOOTER,
+]
+
+
+# =============================================================================================
+# 05 comparing a predicted shape with measured joint angles
+# =============================================================================================
+NB05 = [
+    md("""
+    # 05 · Comparing a predicted shape with measured joint angles
+
+    **Goal.** Read a table of per-joint angles, as the ModTen robot estimates them in situ from
+    its accelerometers, predict the same pose with the statics model, and compare the two
+    shapes the way the paper does: the position RMSE of the whole robot (the paper: 0.0255 m
+    for a free planar curl, 0.0395 m for a curl blocked by an obstacle).
+
+    **Assumptions.**
+    - **The bundled `examples/measured_curl.csv` is synthetic, not a measurement**: the paper
+      published no per-joint angles. It was made by solving the 10-module robot with joint
+      stiffnesses from the paper's *published* trend (2 N·mm/deg at a 3 mm neck to 8 at 7 mm)
+      under tendon T1 at 2 N and 4 N, then adding seeded noise of 2° per direction axis (its
+      header says all this and gives the command that regenerates it). It teaches the
+      workflow, it validates nothing.
+    - Joint angles follow the ModTen convention: per joint, azimuth θ about the previous
+      segment's +z from +x and colatitude λ (the bend), with no twist.
+    - Both shapes go through the same forward kinematics (the statics model's), so the
+      comparison measures the angles, not two different kinematic models.
+    - The robot lies on the floor, so gravity is off (as in `modten10.toml`), and tendons are
+      frictionless.
+
+    **Units.** SI inside (m, rad, N, N·m/rad); the CSV is in degrees, reports in mm and deg,
+    each named so.
+    """),
+    SETUP,
+    md("""
+    ## 1. Read the measured angles
+
+    `read_measured_angles` reads the CSV (degrees; columns `pose, joint, theta_deg,
+    lambda_deg`) and returns radians, one row per pose. Its comment lines are worth reading.
+    """),
+    code("""
+    from modten_design.kinematics import read_measured_angles
+
+    csv_path = EXAMPLES / "measured_curl.csv"
+    print("".join(line + "\\n" for line in csv_path.read_text().splitlines()
+                  if line.startswith("#")))
+    measured = read_measured_angles(csv_path)
+    print("poses:", measured.poses, "| joints:", measured.n_joints)
+    for label in measured.poses:
+        th, la = measured.pose(label)
+        print(f"{label}: λ = {np.round(np.degrees(la), 1).tolist()} deg")
+    """),
+    md("""
+    ## 2. Predict the same poses
+
+    The poses are "T1 at 2 N" and "T1 at 4 N". `solve_shape` finds the static equilibrium
+    under those tensions. Two versions of the robot:
+
+    - **A**, the file as it is: its joints are given by their necks, so their stiffness comes
+      from the package's law fitted to *our* FE data (notebook 01);
+    - **B**, the same robot with the stiffness of the published 2 → 8 N·mm/deg trend (a power
+      law through those two points), i.e. the stiffness the synthetic "measurement" was made
+      with.
+
+    B should match to within the noise; A shows what a wrong stiffness law costs.
+    """),
+    code("""
+    from modten_design.robot import load_robot
+    from modten_design.stiffness import PUBLISHED_RANGE
+    from modten_design.units import MM, NMM_PER_DEG
+
+    robot_a = load_robot(EXAMPLES / "modten10.toml")
+    (d3, d7), (k3, k7) = PUBLISHED_RANGE["neck_mm"], PUBLISHED_RANGE["k_nmm_per_deg"]
+    n_pub = np.log(k7 / k3) / np.log(d7 / d3)
+    k_pub = k3 * (robot_a.necks / MM / d3) ** n_pub * NMM_PER_DEG
+    robot_b = robot_a.with_stiffnesses(k_pub)
+
+    print(f"{'module':>6} {'neck mm':>8} {'A: our FE law':>14} {'B: published':>13}  [N·mm/deg]")
+    for i, (dn, ka, kb) in enumerate(zip(robot_a.necks, robot_a.stiffnesses(),
+                                         robot_b.stiffnesses()), start=1):
+        print(f"{i:6d} {dn / MM:8.1f} {ka / NMM_PER_DEG:14.3f} {kb / NMM_PER_DEG:13.3f}")
+    """),
+    code("""
+    from modten_design.errors import ConvergenceError
+    from modten_design.statics import solve_shape
+
+    tension_of = {"T1_2N": 2.0, "T1_4N": 4.0}   # the pose labels say the load
+    shapes = {"A": {}, "B": {}}
+    for name, robot in (("A", robot_a), ("B", robot_b)):
+        for label in measured.poses:
+            try:
+                s = solve_shape(robot, tensions={"T1": tension_of[label]})
+            except ConvergenceError as exc:       # never returned as if converged
+                print(f"{name} {label}: ConvergenceError: {exc}")
+                continue
+            shapes[name][label] = s
+            print(f"{name} {label}: converged {s.converged}, stable {s.stable}, "
+                  f"residual {s.residual:.1e}, largest bend {np.degrees(s.lam.max()):.1f}°, "
+                  f"tip {np.round(s.tip / MM, 1).tolist()} mm")
+            for w in s.warnings:
+                print("    warning:", w)
+    """),
+    md("""
+    ## 3. Compare
+
+    `compare_shape` runs the measured angles through the same forward kinematics and reports
+    the position RMSE over the pivots and the tip (`shape_rmse`: root mean square of the point
+    distances), the tip error, and the per-joint direction errors.
+    """),
+    code("""
+    from modten_design.kinematics import PAPER_RMSE_FREE, compare_shape
+
+    results = {}
+    print(f"{'robot':>5} {'pose':>6} {'RMSE mm':>8} {'tip mm':>7} {'dir RMSE °':>10}")
+    for name, robot in (("A", robot_a), ("B", robot_b)):
+        for label, s in shapes[name].items():
+            c = compare_shape(robot, s, *measured.pose(label))
+            results[name, label] = c
+            print(f"{name:>5} {label:>6} {c.rmse / MM:8.1f} {c.tip_error / MM:7.1f} "
+                  f"{np.degrees(c.direction_rmse):10.2f}")
+    print(f"\\npaper, free curl (its pose estimator vs motion capture): "
+          f"{PAPER_RMSE_FREE / MM:.1f} mm")
+    """),
+    md("""
+    ## 4. Look at it
+
+    Predicted shapes (lines) and the measured shape (dots) in the bending plane. For the
+    published-stiffness robot the two lie on top of each other up to the noise; with our FE
+    law the soft tip section curls far more than the "measurement", its joints bend far past
+    the 30° up to which the law is known (the solver's warnings above say so), and at 4 N the
+    curled tip may even pass through the segments below it: the statics model has no
+    self-contact between segments. A converged equilibrium is not automatically a physical one.
+    """),
+    code("""
+    from modten_design.kinematics import robot_frames
+
+    def plane_xz(points):
+        return points[:, 0] / MM, points[:, 2] / MM
+
+    fig, axes = plt.subplots(1, len(measured.poses), figsize=(5.5 * len(measured.poses), 5))
+    for ax, label in zip(np.atleast_1d(axes), measured.poses):
+        meas = robot_frames(robot_b, *measured.pose(label))
+        ax.plot(*plane_xz(meas.points()), "ko", ms=5, label="measured (synthetic)")
+        for name, style in (("A", "C3--"), ("B", "C0-")):
+            if label in shapes[name]:
+                c = results[name, label]
+                ax.plot(*plane_xz(shapes[name][label].points()), style, lw=2,
+                        label=f"{name}: RMSE {c.rmse / MM:.0f} mm")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.set_title(f"pose {label}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    plt.show()
+    """),
+    code("""
+    label = measured.poses[-1]
+    c = results["B", label]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.5))
+    joints = np.arange(1, measured.n_joints + 1)
+    a1.bar(joints, np.degrees(c.direction_error))
+    a1.set_xlabel("joint (1 = base)")
+    a1.set_ylabel("direction error [deg]")
+    a1.set_title(f"B, pose {label}: per-joint direction error")
+    a2.plot(np.arange(1, len(c.point_errors) + 1), c.point_errors / MM, "o-")
+    a2.set_xlabel("point (pivots 1..n, then the tip)")
+    a2.set_ylabel("position error [mm]")
+    a2.set_title("errors accumulate toward the tip")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    plt.show()
+    """),
+    md("""
+    ## 5. How big is the noise's share?
+
+    The "measurement" is the B prediction plus direction noise of 2° per axis
+    (`perturb_angles`). Redoing that with other seeds shows the RMSE that noise alone produces
+    on this robot: B's RMSE above should sit inside that spread, A's far outside it. The same
+    reasoning on real data tells you whether a model error is larger than the sensing error.
+    """),
+    code("""
+    from modten_design.kinematics import perturb_angles
+
+    label = measured.poses[-1]
+    s = shapes["B"][label]
+    noise_rmse = []
+    for seed in range(20):
+        th, la = perturb_angles(s.theta, s.lam, np.radians(2.0), seed=100 + seed)
+        noise_rmse.append(compare_shape(robot_b, s, th, la).rmse)
+    noise_rmse = np.array(noise_rmse)
+    print(f"noise alone, pose {label}: RMSE {noise_rmse.mean() / MM:.1f} ± "
+          f"{noise_rmse.std() / MM:.1f} mm over 20 seeds "
+          f"(range {noise_rmse.min() / MM:.1f}–{noise_rmse.max() / MM:.1f} mm)")
+    print(f"B vs the file: {results['B', label].rmse / MM:.1f} mm")
+    if ("A", label) in results:
+        print(f"A vs the file: {results['A', label].rmse / MM:.1f} mm")
+    """),
+    md("""
+    ## What to take away
+
+    - Compare shapes through one kinematic model; report the RMSE over the points, and the
+      per-joint direction errors that explain it.
+    - On this synthetic file the statics model with the right stiffness reproduces the pose to
+      within the sensing noise, of the order of the paper's 25 mm; our FE law does not, because
+      its stiffness trend differs from the published one (notebook 01). On real measurements the
+      same comparison is how a stiffness law would be validated or calibrated.
+    - The paper's RMSE is its *pose estimator* against motion capture; here both shapes come
+      from angles, so the numbers are of the same kind but not the same experiment.
+    """),
+    FOOTER,
+]
+
+
+NOTEBOOKS = {
+    "01_fea_to_stiffness_law": NB01,
+    "04_printable_joints": NB04,
+    "05_predicted_vs_measured": NB05,
+}
+
+
+def build(cells):
+    """An nbformat v4 notebook from ``(kind, source)`` cells, without outputs."""
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {
+        "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+        "language_info": {"name": "python"},
+    }
+    for i, (kind, source) in enumerate(cells):
+        cell = (nbformat.v4.new_markdown_cell(source) if kind == "markdown"
+                else nbformat.v4.new_code_cell(source))
+        cell["id"] = f"cell-{i:02d}"      # deterministic ids: same source, same file
+        nb.cells.append(cell)
+    nbformat.validate(nb)
+    return nb
+
+
+def main(argv=None) -> int:
+    import nbformat
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    check = "--check" in args
+    prefixes = [a for a in args if a != "--check"]
+    status = 0
+    for name, cells in NOTEBOOKS.items():
+        if prefixes and not any(name.startswith(p) for p in prefixes):
+            continue
+        path = HERE / f"{name}.ipynb"
+        text = nbformat.writes(build(cells)) + "\n"
+        if check:
+            same = path.is_file() and path.read_text() == text
+            print(f"{'ok  ' if same else 'DIFF'} {path.name}")
+            status |= 0 if same else 1
+        else:
+            path.write_text(text)
+            print(f"wrote {path.name}")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
