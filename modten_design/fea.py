@@ -416,6 +416,8 @@ class _FaceConstraints:
         self._tz = top & (comp == 2)
         self._rx = rel[0]
         self._rz = rel[2]
+        self.bottom = bottom
+        self._x = X[0]
 
     def prescribed(self, theta: float) -> np.ndarray:
         """g(θ): the upper face's rigid rotation about y (zero elsewhere), m."""
@@ -446,6 +448,15 @@ class _FaceConstraints:
         """Pᵀ f."""
         m = self.rmap >= 0
         return np.bincount(self.rmap[m], weights=f[m], minlength=self.n_red)
+
+    def fixed_end_moment(self, f: np.ndarray) -> float:
+        """Reaction moment of the fixed face about the y axis through its centre (0, 0, 0).
+
+        Moment of the reactions on the body at z = 0, −Σ x f_z, with the sign flipped so that
+        it equals M under a pure moment (where the two faces carry opposite moments), N·m.
+        """
+        m = self.bottom & (self.comp == 2)
+        return float(np.sum(self._x[m] * f[m]))
 
     def expansion(self):
         """P as a sparse (ndof × n_red) matrix."""
@@ -582,6 +593,10 @@ class BendingCurve:
         Resultant z force on the upper face, N (0 under the ``"moment"`` BC).
     shear_force : ndarray, shape (n,)
         Resultant x force on the upper face, N (0 under the ``"moment"`` BC).
+    fixed_end_moment : ndarray, shape (n,)
+        Reaction moment at the fixed face z = 0 about the y axis through its centre, whole
+        joint, N·m, signed to equal ``moment`` under a pure moment (what "the reaction
+        moment at the fixed end" of the paper's protocol would read).
     energy : ndarray, shape (n,)
         Stored strain energy of the whole joint, J (∫M dθ up to discretisation).
     iterations : ndarray of int, shape (n,)
@@ -603,6 +618,7 @@ class BendingCurve:
     moment: np.ndarray
     axial_force: np.ndarray
     shear_force: np.ndarray
+    fixed_end_moment: np.ndarray
     energy: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
@@ -711,6 +727,7 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
     w = np.zeros(asm.n_red)
     history = [(0.0, w.copy())]
     moments, axial, shear, iters, resid, energy = [0.0], [0.0], [0.0], [0], [0.0], [0.0]
+    fixed = [0.0]
 
     def newton(theta, w0):
         w = w0.copy()
@@ -798,6 +815,7 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
         fx = 2.0 * float(f[tmask & (asm.comp == 0)].sum())
         fz = 2.0 * float(f[tmask & (asm.comp == 2)].sum())
         moments.append(m)
+        fixed.append(2.0 * asm.faces.fixed_end_moment(f))
         energy.append(2.0 * asm.energy(asm.displacement(w, target)))
         axial.append(fz)
         shear.append(fx)
@@ -810,7 +828,8 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
     import casadi
     return BendingCurve(
         angle=angles.copy(), moment=np.array(moments), axial_force=np.array(axial),
-        shear_force=np.array(shear), energy=np.array(energy), iterations=np.array(iters), residual=np.array(resid),
+        shear_force=np.array(shear), energy=np.array(energy),
+        fixed_end_moment=np.array(fixed), iterations=np.array(iters), residual=np.array(resid),
         bc=bc, converged=True, mesh=jmesh.describe(),
         material=model.to_dict(),
         solver={"method": "Newton, exact tangent (casadi AD of W), SuperLU (scipy splu, "

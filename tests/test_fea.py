@@ -121,6 +121,12 @@ def test_pivot_and_moment_bc_agree_at_small_angle_and_differ_at_large():
     assert piv.moment[1] == pytest.approx(mom.moment[1], rel=1e-3)
     assert abs(piv.moment[2] / mom.moment[2] - 1) > 0.05
     assert abs(mom.axial_force[2]) < 1e-6 * abs(piv.axial_force[2])
+    # the fixed face carries the same moment under a pure moment; with the pivot BC it differs
+    # by the face forces times their arm (equilibrium of the whole body about the origin)
+    assert np.allclose(mom.fixed_end_moment, mom.moment, rtol=1e-9, atol=1e-12)
+    arm = 0.5 * joint.length
+    assert piv.fixed_end_moment[2] == pytest.approx(
+        piv.moment[2] + arm * piv.shear_force[2], rel=1e-6)
 
 
 def test_stiffness_converges_under_refinement():

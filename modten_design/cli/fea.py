@@ -210,6 +210,12 @@ def run_sweep(args) -> int:
             "max_residual_n": float(np.max(curve.residual)),
             "axial_force_n": [round(float(x), 9) for x in curve.axial_force],
             "shear_force_n": [round(float(x), 9) for x in curve.shear_force],
+            "force_definition": "resultant x (shear) and z (axial) force of the reactions on "
+                                "the upper face, whole joint, N",
+            "fixed_end_moment_nmm": [round(float(x) / NMM, 9) for x in curve.fixed_end_moment],
+            "fixed_end_moment_definition": "reaction moment at the fixed face z = 0 about the y "
+                                           "axis through its centre, signed to equal the moment "
+                                           "column under a pure moment",
             "k_fit_nmm_per_deg": round(k_fit * DEG / NMM, 6),
             "wall_time_s": round(curve.wall_time, 2),
         }
