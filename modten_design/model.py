@@ -537,7 +537,7 @@ class Model:
                 C.append(ca.sum1(h[0:end + 1]) - pull[j] - self._ell[j] + comp[j] * Td[k])
         if nc:
             F = F - ca.mtimes(self._J_gap.T, lam)
-            JF = JF - ca.jacobian(ca.mtimes(self._J_gap.T, lam), q)
+            JF = JF - ca.hessian(ca.dot(lam, self._gap), q)[0]
             C.append(self._gap)
         z = ca.vertcat(q, Td, lam)
         C = ca.vertcat(*C) if C else ca.SX.zeros(0)

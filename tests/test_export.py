@@ -139,3 +139,25 @@ def test_misspelt_robot_file_key(tmp_path, capsys):
     assert main(["shape", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "segment_mas_g" in err and "[defaults]" in err and "segment_mass_g" in err
+
+
+def test_plot_shape_views_with_obstacles_and_contacts():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from modten_design.plotting.shape import plot_shape, tendon_paths
+    from modten_design.robot import Box, Capsule, Plane, Sphere
+    from modten_design.statics import solve_shape
+    obstacles = (Sphere((0.21, 0.0, 0.17), 0.05), Box((0.0, 0.3, 0.3), (0.02, 0.02, 0.02)),
+                 Plane((0.0, 0.0, -0.05), (0.0, 0.0, 1.0)),
+                 Capsule((-0.2, 0.0, 0.1), (-0.2, 0.0, 0.3), 0.01))
+    robot = load_robot(EXAMPLE).with_stiffnesses(K).with_(obstacles=obstacles)
+    shape = solve_shape(robot, tensions={"T1": 8.0})
+    assert shape.contacts
+    paths = tendon_paths(robot, shape)
+    assert paths["T1"].shape == (21, 3)
+    np.testing.assert_allclose(paths["T1"][0], robot.tendon("T1").hole())
+    for view in ("planar", "3d"):
+        ax = plot_shape(robot, shape, view=view)
+        assert len(ax.lines) > 10
+        plt.close(ax.figure)
