@@ -780,7 +780,6 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
         cuts = 0
         done = False
         while not done:
-            base_theta, base_w = history[-1]
             thetas = start + (target - start) * np.arange(1, n_inc + 1) / n_inc
             try:
                 local = list(history[-2:])
@@ -790,7 +789,10 @@ def solve_bending(profile, material=TPU_95A, *, angles=None, bc: str = "pivot",
                     if tb != ta:  # secant extrapolation of the last two states
                         guess = wb + (wb - wa) * (th - tb) / (tb - ta)
                     else:  # first increment: tangent predictor from the last state
-                        guess = predict(tb, wb, th)
+                        try:
+                            guess = predict(tb, wb, th)
+                        except _Inverted:
+                            guess = wb
                     try:
                         wn, f, it, rn = newton(th, guess)
                     except _NotConverged:
