@@ -581,7 +581,7 @@ def _target_errors(case, shape, robot, tol, dtol):
             g = float(min(gaps))
             clearance = min(clearance, g)
             viol = max(0.0, t.margin - g)
-            out.append(TargetError(case.name, name, t.kind, viol, "m", viol <= 1e-6 * MM,
+            out.append(TargetError(case.name, name, t.kind, viol, "m", viol <= 1e-3 * MM,
                                    {"clearance_mm": g / MM, "margin_mm": t.margin / MM,
                                     "closest_module": int(np.argmin(gaps)) + 1},
                                    np.array([g])))
@@ -863,7 +863,7 @@ class _NLP:
                     lam = z[nq + nd:]
                     lo_g = np.zeros(nc)
                     for c, margin in pc.keep_cand:
-                        lo_g[c] = margin + 1e-6 * MM
+                        lo_g[c] = margin + 2e-3 * MM     # 2 µm inside: IPOPT feasibility ~1e-8 m
                     g_all.append(gap)
                     lbg.append(lo_g)
                     ubg.append(np.full(nc, np.inf))
@@ -1186,7 +1186,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  sections=None, tolerance=DEFAULT_TOLERANCE,
                  direction_tolerance=DEFAULT_DIRECTION_TOLERANCE, bend_limit=None,
                  tension_limit=math.inf, print_tolerance=PRINT_TOLERANCE, monte_carlo=0,
-                 robust=None, robust_samples=4, discrete="local", init=None, seed=0,
+                 robust=None, robust_samples=4, discrete="both", init=None, seed=0,
                  max_iter=500, tolerance_report=True, progress=None) -> Design:
     """Choose neck diameters so that ``robot`` meets the targets of every load case.
 
@@ -1479,7 +1479,7 @@ def _kmeans1d(x, k, iters=50):
 
 
 def _local_search(nlp, groups, catalog, max_types, dg, free_list, base_res, evaluate, say,
-                  tol, dtol, refine=None, top=4, max_evals=400):
+                  tol, dtol, refine=None, top=6, max_evals=400):
     """Rounding + local search on the catalog; every candidate is forward-solved.
 
     1. Sensitivity J of the target error vector to each neck group (central differences of
@@ -1568,16 +1568,18 @@ def _local_search(nlp, groups, catalog, max_types, dg, free_list, base_res, eval
         improved = False
         used = sorted(set(best_a))
         moves = []
-        for gi in range(ng):
-            for v in set(used) | {max(0, best_a[gi] - 1), min(K - 1, best_a[gi] + 1)}:
+        for gi in range(ng):               # one group to any catalog value
+            for v in range(K):
                 if v != best_a[gi]:
                     a2 = list(best_a)
                     a2[gi] = v
                     moves.append(a2)
-        for u in used:
-            for v in (u - 1, u + 1):
-                if 0 <= v < K:
+        for u in used:                      # one type replaced everywhere
+            for v in range(K):
+                if v != u:
                     moves.append([v if x == u else x for x in best_a])
+        # cheapest-first by the linear model
+        moves.sort(key=lambda a2: predict(np.array(a2)))
         for a2 in moves:
             if max_types is not None and len(set(a2)) > max_types:
                 continue

@@ -13,7 +13,7 @@ last module).  A task file::
     monte_carlo = 0                   # forward-solved samples in the tolerance report
     robust = "expected"               # or "worst"; omit for the nominal design
     robust_samples = 4
-    discrete = "local"                # catalogs: "local", "bonmin" or "both"
+    discrete = "both"                 # catalogs: "local", "bonmin" or "both" (default)
     seed = 0
 
     [limits]
