@@ -15,6 +15,8 @@ last module).  A task file::
     robust_samples = 4
     discrete = "both"                 # catalogs: "local", "bonmin" or "both" (default)
     seed = 0
+    init_mm = [7.0, 5.0, 3.5]         # initial necks, one per module (default: closed form,
+                                      # the robot's necks or mid-range)
 
     [limits]
     tension_n = 20.0                  # free and displacement-controlled tensions
@@ -65,7 +67,7 @@ __all__ = ["Task", "load_task", "task_from_dict", "design_task"]
 _TOP = {"robot", "name", "description", "design", "limits", "manufacturing", "case", "target",
         "stiffness"}
 _DESIGN = {"tolerance_mm", "direction_tolerance_deg", "print_tolerance_mm", "monte_carlo",
-           "robust", "robust_samples", "discrete", "seed", "max_iter"}
+           "robust", "robust_samples", "discrete", "seed", "max_iter", "init_mm"}
 _LIMITS = {"tension_n", "bend_deg"}
 _MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections"}
 _CASE = {"name", "gravity", "tensions_n", "pulls_mm", "free_tensions_n", "tip_force_n",
@@ -319,6 +321,13 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
     for key in ("monte_carlo", "robust_samples", "seed", "max_iter"):
         if key in des:
             opts[key] = _int(des[key], key, "[design]", source, lo=0)
+    if "init_mm" in des:
+        v = des["init_mm"]
+        if not isinstance(v, list) or len(v) != n:
+            raise ParameterError(f"{source}: init_mm in [design] must list {n} necks (mm), one "
+                                 "per module")
+        opts["init"] = np.array([_num(x, "init_mm", "[design]", source, positive=True)
+                                 for x in v]) * MM
     if "robust" in des:
         if des["robust"] not in ("expected", "worst"):
             raise ParameterError(f"{source}: robust in [design] must be \"expected\" or "
