@@ -15,23 +15,32 @@ Cases (median wall time per solve, one process, 2-core machine):
   solve_shape(twist=True, torsion_stiffness=k)): Newton on qfrc_smooth with a finite-
   difference Jacobian (mujoco_equilibrium), and damped settling by mj_step.
 Goals (issue 4): 3D 10-module warm <= 0.5 ms; >= 10x faster than MuJoCo; N = 100 <= 20 ms.
+
+OpenBLAS is pinned to one thread (unless OPENBLAS_NUM_THREADS is set): on a busy 2-core
+machine its threads make a 200×200 Cholesky take ~140 ms instead of 0.4 ms.
 """
 from __future__ import annotations
 
-import argparse
-import json
-import math
-import platform
-import statistics
-import time
-from importlib.resources import files
-from pathlib import Path
+import os
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")   # before numpy is imported
 
-from modten_design.mjcf import mujoco_equilibrium, mujoco_joint_angles, robot_to_mjcf
-from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon, load_robot
-from modten_design.statics import solve_shape
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from importlib.resources import files  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from modten_design.mjcf import (mujoco_equilibrium, mujoco_joint_angles,  # noqa: E402
+                                robot_to_mjcf)
+from modten_design.robot import (JointSpec, Module, Robot, SegmentSpec, Tendon,  # noqa: E402
+                                 load_robot)
+from modten_design.statics import solve_shape  # noqa: E402
 
 K = np.array([0.45] * 3 + [0.26] * 3 + [0.14] * 4)       # N·m/rad per section (assumed)
 GRAVITY = (0.0, 2.0, 9.81)                                # hanging, with a sideways part
@@ -152,7 +161,9 @@ def main(argv=None):
     rep = 30 if args.quick else 200
     robot = example()
     res = {"machine": {"python": platform.python_version(), "processor": platform.machine(),
-                       "cpus": __import__("os").cpu_count()}, "cases": {}}
+                       "cpus": os.cpu_count(),
+                       "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"),
+                       "load_average": os.getloadavg()}, "cases": {}}
     C = res["cases"]
     C["3d_10_vm"] = bench_solver(robot, LOADS, rep)
     C["3d_10_compiled"] = bench_solver(robot, LOADS, rep, compiled=True)

@@ -76,7 +76,7 @@ class ModelSpec:
 
     n : number of modules; tendon_ends : 0-based end module per tendon; obstacle_kinds;
     force_modules / moment_modules : the segment each point force / moment acts on;
-    twist, planar : the joint parametrisation.
+    twist, planar : the joint parametrisation; friction : capstan friction at the holes.
     """
 
     n: int
@@ -86,6 +86,7 @@ class ModelSpec:
     moment_modules: tuple = ()
     twist: bool = False
     planar: bool = False
+    friction: bool = False
 
     @property
     def dof(self) -> int:
@@ -206,7 +207,7 @@ class Model:
         blocks = [("joint_length", n), ("segment_length", n), ("mass", n), ("com", n),
                   ("segment_radius", n), ("k_bend", n), ("k_twist", n),
                   ("tendon_radius", m), ("tendon_angle", m), ("tension", m),
-                  ("pull", m), ("tendon_compliance", m),
+                  ("pull", m), ("tendon_compliance", m), ("friction", m),
                   ("gravity", 3), ("tip_force", 3),
                   ("force", 3 * len(spec.force_modules)),
                   ("force_point", 3 * len(spec.force_modules)),
@@ -316,6 +317,9 @@ class Model:
                 total += _span(coefs[i], x, y, tr[j], h[i] / 2)
             lengths.append(total)
         ell = ca.vertcat(*lengths) if lengths else ca.SX.zeros(0)
+        self._friction_forces = None
+        if spec.friction:
+            self._friction_forces = self._capstan(q, rels, P("friction"))
 
         # ---------------- loads fixed in space: (body, point, force) and (body, moment)
         loads = [(i, coms[i], mass[i] * g) for i in range(n)]
@@ -415,16 +419,50 @@ class Model:
                                 ["g", "points", "normals"])
         self.gap_jacobian = ca.Function("gap_jacobian", [q, p], [self._J_gap], ["q", "p"],
                                         ["dg"])
-        self.has_potential = len(spec.moment_modules) == 0
+        self.has_potential = len(spec.moment_modules) == 0 and not spec.friction
 
     def _equilibrium(self, Teff):
         """Residual r(q) = ∂U/∂q − Q (tendons at tensions ``Teff``) and ∂r/∂q, symbolic."""
         q = self._q
         res, jac = self._g_base, self._H_base
-        if self.m:
+        if self.m and self._friction_forces is not None:
+            ft = sum(Teff[j] * self._friction_forces[j] for j in range(self.m))
+            res = res + ft
+            jac = jac + ca.jacobian(ft, q)
+        elif self.m:
             res = res + ca.mtimes(self._J_ell.T, Teff)
             jac = jac + ca.hessian(ca.dot(Teff, self._ell), q)[0]
         return res, jac
+
+    def _capstan(self, q, rels, mu):
+        """Per tendon, the generalised force per newton of motor-side tension with capstan
+        friction at the holes: Σ_i f_i ∇ℓ_i, f_i = exp(−μ Σ wrap angles from the base's hole
+        to span i's lower hole).  At each hole the tendon turns between the face's axis and
+        the span (wrap β = angle between them, smoothed by 1e-8 rad at β = 0); μ < 0 models a
+        tendon sliding out (tension growing toward the anchor)."""
+        spec = self.spec
+        tr, ta = self._p(self._p_sym, "tendon_radius"), self._p(self._p_sym, "tendon_angle")
+        h = self._p(self._p_sym, "joint_length")
+        ez = ca.SX([0, 0, 1])
+        out = []
+        for j, end in enumerate(spec.tendon_ends):
+            x, y = tr[j] * ca.cos(ta[j]), tr[j] * ca.sin(ta[j])
+            wrap = 0
+            G = ca.SX.zeros(self.q_size)
+            for i in range(end + 1):
+                a = h[i] / 2
+                sv = ca.mtimes(rels[i], ca.vertcat(x, y, a)) - ca.vertcat(x, y, -a)
+                su = ca.mtimes(rels[i].T, sv)          # the span in the upper frame
+                span = ca.norm_2(sv)
+                beta_low = ca.atan2(ca.sqrt(sv[0] ** 2 + sv[1] ** 2 + (1e-8 * span) ** 2),
+                                    ca.dot(ez, sv))
+                beta_up = ca.atan2(ca.sqrt(su[0] ** 2 + su[1] ** 2 + (1e-8 * span) ** 2),
+                                   ca.dot(ez, su))
+                wrap = wrap + beta_low
+                G = G + ca.exp(-mu[j] * wrap) * ca.gradient(span, q)
+                wrap = wrap + beta_up
+            out.append(G)
+        return out
 
     # ------------------------------------------------------------------ contact geometry
     @staticmethod
@@ -553,7 +591,7 @@ class Model:
     # ------------------------------------------------------------------ parameters
     def params(self, robot, *, tensions=None, pulls=None, gravity=None, tip_force=None,
                forces=(), moments=(), planar_axis=None, stiffness=None,
-               torsion_stiffness=None) -> np.ndarray:
+               torsion_stiffness=None, friction=None) -> np.ndarray:
         """Pack the parameter vector ``p`` for ``robot`` and a load case.
 
         Parameters
@@ -574,6 +612,8 @@ class Model:
         planar_axis : (3,) unit bending axis for planar models.
         stiffness, torsion_stiffness : (n,) N·m/rad, optional
             Override the robot's joint stiffnesses.
+        friction : dict name -> μ, optional
+            Capstan friction coefficient per tendon (negative: the tendon slides out).
 
         Returns
         -------
@@ -595,6 +635,8 @@ class Model:
             p[L["tension"].start + names.index(name)] = value
         for name, value in (pulls or {}).items():
             p[L["pull"].start + names.index(name)] = value
+        for name, value in (friction or {}).items():
+            p[L["friction"].start + names.index(name)] = value
         if gravity is not None:
             p[L["gravity"]] = gravity
         if tip_force is not None:
@@ -685,7 +727,7 @@ def _build_cached(spec: ModelSpec) -> Model:
 
 
 def build_model(robot, *, twist: bool = False, planar: bool = False, force_modules=(),
-                moment_modules=(), with_obstacles: bool = True) -> Model:
+                moment_modules=(), with_obstacles: bool = True, friction: bool = False) -> Model:
     """The (cached) :class:`Model` for ``robot``'s structure.
 
     Parameters
@@ -699,6 +741,8 @@ def build_model(robot, *, twist: bool = False, planar: bool = False, force_modul
         Segments carrying point forces / moments (0-based).
     with_obstacles : bool
         Include the robot's obstacles as contact candidates.
+    friction : bool
+        Capstan friction at the holes (coefficients in the ``friction`` parameter block).
 
     The cache key is the structure (:class:`ModelSpec`), not the numbers: robots with other
     stiffnesses, lengths or loads reuse the same Functions.
@@ -706,7 +750,7 @@ def build_model(robot, *, twist: bool = False, planar: bool = False, force_modul
     spec = ModelSpec(robot.n_modules, tuple(t.end_module for t in robot.tendons),
                      tuple(o.kind for o in robot.obstacles) if with_obstacles else (),
                      tuple(int(i) for i in force_modules), tuple(int(i) for i in moment_modules),
-                     bool(twist) and not planar, bool(planar))
+                     bool(twist) and not planar, bool(planar), bool(friction))
     return _build_cached(spec)
 
 

@@ -383,7 +383,7 @@ def _solve_active(system, z, p, active, tol, max_iter, max_step):
 def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=None,
                 forces=None, moments=None, contact=True, twist=False, planar="auto", q0=None,
                 torsion_stiffness=None, tol=1e-10, max_iter=60, max_step=0.5,
-                continuation=True, compiled=False) -> Shape:
+                continuation=True, compiled=False, friction=None, sliding="in") -> Shape:
     """The static equilibrium shape of ``robot`` under tendon and external loads.
 
     Parameters
@@ -419,6 +419,14 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         Newton iterations per solve; largest coordinate change per step.
     continuation : bool
         On failure, ramp the loads from zero in adaptive steps.
+    friction : float or dict name -> float, optional
+        Capstan friction coefficient μ at the tendon holes (a documented approximation: at
+        each hole the tension changes by exp(∓μβ), β the angle between the face's axis and
+        the span, the tendon slides through all holes; no stick, no hysteresis memory).
+        The given or found tension is the motor-side one, at the base.
+    sliding : {"in", "out"}
+        Direction the tendons slide with friction: "in" (being pulled: tension falls toward
+        the anchor) or "out" (being released: tension rises toward the anchor).
     compiled : bool
         Evaluate the model as C code compiled once per structure (needs a C compiler;
         cached on disk; about 10× faster per evaluation, same numbers).  Falls back to
@@ -461,6 +469,15 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
             raise ParameterError("planar=True but the tendons, loads or obstacles are not in "
                                  "one plane through the robot's axis")
     is_planar = u is not None
+    mu = {}
+    if friction is not None:
+        if sliding not in ("in", "out"):
+            raise ParameterError(f"sliding must be 'in' or 'out', got {sliding!r}")
+        values = friction if isinstance(friction, dict) else {
+            t.name: friction for t in robot.tendons}
+        for name, v in _check_named(values, robot, "friction").items():
+            if v > 0:
+                mu[name] = v if sliding == "in" else -v
     if torsion_stiffness is not None:
         kt = np.asarray(torsion_stiffness, float).reshape(-1)
         if kt.size != robot.n_modules or not np.all(np.isfinite(kt)) or np.any(kt <= 0):
@@ -471,9 +488,9 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
 
     model = build_model(robot, twist=twist, planar=is_planar,
                         force_modules=[f[0] for f in fl], moment_modules=[mm[0] for mm in ml],
-                        with_obstacles=use_contact)
+                        with_obstacles=use_contact, friction=bool(mu))
     p = model.params(robot, tensions=tensions, pulls=pulls, gravity=g, tip_force=tipf,
-                     forces=fl, moments=ml, planar_axis=u, torsion_stiffness=kt)
+                     forces=fl, moments=ml, planar_axis=u, torsion_stiffness=kt, friction=mu)
     names = robot.tendon_names
     mask = tuple(nm in pulls for nm in names)
     sysd = model.system(mask, use_contact)
@@ -512,6 +529,7 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
     total_its = its
     if not ok and continuation:
         p0 = model.params(robot, gravity=np.zeros(3), planar_axis=u, torsion_stiffness=kt,
+                          friction=mu,
                           forces=[(i, np.zeros(3), pt) for i, _, pt in fl],
                           moments=[(i, np.zeros(3)) for i, _ in ml])
         zc, act = np.zeros(nz), np.zeros(nd + nc, dtype=bool)
@@ -633,7 +651,10 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
             stable = False
     else:
         stable = True
-    if model.has_potential:
+    if model.spec.friction:
+        note = ("no potential (capstan friction): eigenvalues of the Jacobian's symmetric "
+                "part")
+    elif model.has_potential:
         note = "Hessian of the energy" + (" on the active constraints' tangent space"
                                           if len(rows) else "")
     else:
@@ -646,7 +667,14 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
                      f"limit {robot.bend_limit / DEG:.0f}° (largest {lam.max() / DEG:.1f}°): "
                      "the stiffness law is only known up to it")
     if not stable:
-        warns.append("the equilibrium is unstable (snap-through or buckling possible)")
+        ev = np.linalg.eigvalsh(Hs)
+        scale = max(1e-300, float(np.max(np.abs(ev))))
+        if ev[0] > -1e-7 * scale:
+            warns.append("the equilibrium is at a singular point (smallest Hessian eigenvalue "
+                         f"{ev[0]:.2e} N·m/rad ≈ 0): a bifurcation or limit point, the shape "
+                         "may snap through")
+        else:
+            warns.append("the equilibrium is unstable (snap-through or buckling possible)")
     if nc and np.any(gaps_now < -1e-8):
         warns.append(f"penetration of {-gaps_now.min() / MM:.3g} mm remains")
     return Shape(theta=theta, lam=lam, twist=twist, pivots=pivots, tip=tip, frames=frames,

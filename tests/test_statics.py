@@ -320,3 +320,35 @@ def test_compiled_model_gives_the_same_shape():
         cc = solve_shape(robot, tensions={"T1": 2.0, "T2": 0.5}, compiled=True)
     np.testing.assert_allclose(cc.pivots, vm.pivots, atol=1e-14)
     np.testing.assert_allclose(cc.lam, vm.lam, atol=1e-13)
+
+
+def test_capstan_friction_one_joint_matches_hand_solution():
+    # one joint, tendon at +x: the span's tension is T exp(−μ β), β the angle between the
+    # base axis and the span at the base's hole; k θ = T e^{−μβ(θ)} (r cos(θ/2) + a sin(θ/2))
+    k, T, mu, a, r = 0.2, 3.0, 0.3, H / 2, RT
+    robot = make_robot(1, k=k)
+
+    def beta(t):
+        sx = r * math.cos(t) + a * math.sin(t) - r
+        sz = -r * math.sin(t) + a * math.cos(t) + a
+        return math.atan2(abs(sx), sz)
+
+    theta = brentq(lambda t: k * t - T * math.exp(-mu * beta(t))
+                   * (r * math.cos(t / 2) + a * math.sin(t / 2)), 0, 2, xtol=1e-15)
+    s = solve_shape(robot, tensions={"T1": T}, friction=mu)
+    np.testing.assert_allclose(s.lam[0], theta, atol=1e-9)
+    assert "capstan" in s.stability_note
+    out = solve_shape(robot, tensions={"T1": T}, friction=mu, sliding="out")
+    free = solve_shape(robot, tensions={"T1": T})
+    assert s.lam[0] < free.lam[0] < out.lam[0]
+
+
+def test_capstan_friction_decays_along_the_stack():
+    robot = make_robot(6)
+    free = solve_shape(robot, tensions={"T1": 3.0})
+    zero = solve_shape(robot, tensions={"T1": 3.0}, friction=0.0)
+    s = solve_shape(robot, tensions={"T1": 3.0}, friction=0.2)
+    np.testing.assert_allclose(zero.lam, free.lam, atol=1e-12)
+    assert np.all(np.diff(s.lam) < 0) and np.all(s.lam < free.lam)
+    with pytest.raises(ParameterError, match="friction"):
+        solve_shape(robot, tensions={"T1": 3.0}, friction=-0.1)
