@@ -228,14 +228,16 @@ def test_elastic_tendon_stretches_by_tension_over_stiffness():
     assert 0 < T < stiff.tensions["T1"]
 
 
-def test_sphere_obstacle_is_not_penetrated_and_its_force_balances():
+@pytest.mark.parametrize("planar", ["auto", False])
+def test_sphere_obstacle_is_not_penetrated_and_its_force_balances(planar):
     sphere = Sphere((0.21, 0.0, 0.17), 0.05)
     robot = make_robot(8, obstacles=(sphere,))
     free = solve_shape(robot, tensions={"T1": 6.0}, contact=False)
     gap_free = [np.linalg.norm(_closest(free, i, sphere.center) - sphere.center)
                 - sphere.radius - RSEG for i in range(8)]
     assert min(gap_free) < -0.005            # without contact the robot would pass through
-    s = solve_shape(robot, tensions={"T1": 6.0})
+    s = solve_shape(robot, tensions={"T1": 6.0}, planar=planar)
+    assert s.planar is (planar == "auto")
     assert s.contacts
     for i in range(8):
         gap = np.linalg.norm(_closest(s, i, sphere.center) - sphere.center) - sphere.radius \
@@ -252,7 +254,8 @@ def test_sphere_obstacle_is_not_penetrated_and_its_force_balances():
         local = F[:3, :3].T @ (c.point - F[:3, 3])
         loads.append((c.module, c.force, local))
     loads.sort(key=lambda x: x[0])
-    same = solve_shape(robot, tensions={"T1": 6.0}, forces=loads, contact=False, q0=s)
+    same = solve_shape(robot, tensions={"T1": 6.0}, forces=loads, contact=False, q0=s,
+                       planar=planar)
     np.testing.assert_allclose(same.pivots, s.pivots, atol=1e-10)
     assert s.stable
 
@@ -352,3 +355,21 @@ def test_capstan_friction_decays_along_the_stack():
     assert np.all(np.diff(s.lam) < 0) and np.all(s.lam < free.lam)
     with pytest.raises(ParameterError, match="friction"):
         solve_shape(robot, tensions={"T1": 3.0}, friction=-0.1)
+
+
+def test_off_plane_sphere_pushes_the_robot_sideways_without_penetration():
+    sphere = Sphere((0.21, 0.02, 0.17), 0.05)
+    robot = make_robot(8, obstacles=(sphere,))
+    s = solve_shape(robot, tensions={"T1": 6.0})
+    assert not s.planar and s.contacts
+    assert s.tip[1] < -1e-3                        # deflected to −y, away from the centre
+    for i in range(8):
+        gap = np.linalg.norm(_closest(s, i, sphere.center) - sphere.center) - sphere.radius \
+            - RSEG
+        assert gap > -1e-9
+    # global balance of the contact forces: the same shape under them as fixed forces
+    loads = sorted(((c.module, c.force, s.frames[c.module][:3, :3].T
+                     @ (c.point - s.frames[c.module][:3, 3])) for c in s.contacts),
+                   key=lambda x: x[0])
+    same = solve_shape(robot, tensions={"T1": 6.0}, forces=loads, contact=False, q0=s)
+    np.testing.assert_allclose(same.pivots, s.pivots, atol=1e-10)
