@@ -311,7 +311,7 @@ class Robot:
     joint_geometry: object = None
     bend_limit: float = DEFAULT_BEND_LIMIT
     source: str = ""
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False, init=False)
 
     def __post_init__(self):
         object.__setattr__(self, "modules", tuple(self.modules))
@@ -410,8 +410,7 @@ class Robot:
 
     # ------------------------------------------------------------------ copies
     def with_(self, **changes) -> "Robot":
-        """A copy with some fields replaced (validated again)."""
-        changes.setdefault("_cache", {})
+        """A copy with some fields replaced (validated again, with a fresh cache)."""
         return replace(self, **changes)
 
     def _per_module(self, values, name):
