@@ -1186,7 +1186,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  sections=None, tolerance=DEFAULT_TOLERANCE,
                  direction_tolerance=DEFAULT_DIRECTION_TOLERANCE, bend_limit=None,
                  tension_limit=math.inf, print_tolerance=PRINT_TOLERANCE, monte_carlo=0,
-                 robust=None, robust_samples=4, discrete="both", init=None, seed=0,
+                 robust=None, robust_samples=4, discrete="auto", init=None, seed=0,
                  max_iter=500, tolerance_report=True, progress=None) -> Design:
     """Choose neck diameters so that ``robot`` meets the targets of every load case.
 
@@ -1221,9 +1221,11 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     robust : None, "expected" or "worst"
         Minimise the mean (expected) or the largest (worst-case) objective over the nominal
         necks and ``robust_samples`` seeded corners of the ±δ box.
-    discrete : "local", "bonmin" or "both"
+    discrete : "auto", "local", "bonmin" or "both"
         Method for catalogs: rounding + local search with forward solves, bonmin, or both
-        (the better design is kept; both are reported in ``stats['comparison']``).
+        (the better design is kept; both are reported in ``stats['comparison']``); "auto":
+        local search, and bonmin too only when the local design misses a target (bonmin is
+        20-60x slower on 10 modules, benchmarks/bench_design.py).
     init : (n,) m, optional
         Initial necks (default: closed form where it applies, else the robot's necks, else
         mid-range).
@@ -1277,8 +1279,9 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         raise ParameterError(f"max_types must be an integer >= 1, got {max_types!r}")
     if robust not in (None, "expected", "worst"):
         raise ParameterError(f"robust must be None, 'expected' or 'worst', got {robust!r}")
-    if discrete not in ("local", "bonmin", "both"):
-        raise ParameterError(f"discrete must be 'local', 'bonmin' or 'both', got {discrete!r}")
+    if discrete not in ("auto", "local", "bonmin", "both"):
+        raise ParameterError(f"discrete must be 'auto', 'local', 'bonmin' or 'both', got "
+                             f"{discrete!r}")
     groups = _groups_from(n, sections)
     if bend_limit is None:
         bend_limit = float(min(robot.bend_limit, *(np.min(strain_bend_limit(
@@ -1399,7 +1402,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     if catalog is not None:
         comparison = {}
         best = None
-        if discrete in ("local", "both"):
+        if discrete in ("auto", "local", "both"):
             say(f"catalog of {catalog.size} necks, at most {max_types or 'any'} types: rounding "
                 "+ local search")
             t0 = time.perf_counter()
@@ -1416,7 +1419,10 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                                    "necks_mm": (nlp.G @ dl / MM).tolist()}
             best = ("local", dl)
             best_free = fl
-        if discrete in ("bonmin", "both"):
+        local_ok = False
+        if discrete == "auto":
+            local_ok = evaluate(best[1], best_free)[2]
+        if discrete in ("bonmin", "both") or (discrete == "auto" and not local_ok):
             say("catalog: bonmin (MINLP)")
             t0 = time.perf_counter()
             c0 = counter[0]

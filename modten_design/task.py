@@ -13,7 +13,7 @@ last module).  A task file::
     monte_carlo = 0                   # forward-solved samples in the tolerance report
     robust = "expected"               # or "worst"; omit for the nominal design
     robust_samples = 4
-    discrete = "both"                 # catalogs: "local", "bonmin" or "both" (default)
+    discrete = "auto"                 # catalogs: "auto" (default), "local", "bonmin", "both"
     seed = 0
     init_mm = [7.0, 5.0, 3.5]         # initial necks, one per module (default: closed form,
                                       # the robot's necks or mid-range)
@@ -334,7 +334,7 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
                                  f"\"worst\", got {des['robust']!r}")
         opts["robust"] = des["robust"]
     if "discrete" in des:
-        if des["discrete"] not in ("local", "bonmin", "both"):
+        if des["discrete"] not in ("auto", "local", "bonmin", "both"):
             raise ParameterError(f"{source}: discrete in [design] must be \"local\", "
                                  f"\"bonmin\" or \"both\", got {des['discrete']!r}")
         opts["discrete"] = des["discrete"]

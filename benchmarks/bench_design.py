@@ -1,0 +1,76 @@
+"""Benchmark of design_necks: 10 modules, 3 load cases (targets from a forward solve of known
+necks), continuous necks and a 9-entry catalog with at most 3 types (local search, bonmin,
+both).  Prints a table and writes benchmarks/results/design.json.
+
+Run: python benchmarks/bench_design.py
+Goals (issue 5): continuous <= 2 s; catalog, at most 3 types, <= 10 s.
+"""
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from modten_design.design import LoadCase, PointTarget, design_necks
+from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
+from modten_design.statics import solve_shape
+from modten_design.stiffness import StiffnessLaw
+from modten_design.units import MM
+
+LAW = StiffnessLaw("power", (0.347, 1.6), (3.0 * MM, 7.0 * MM))   # ~2 -> 8 N·mm/deg
+
+
+def robot(necks_mm):
+    mods = tuple(Module(JointSpec(0.024, neck_diameter=d * MM), SegmentSpec(0.035, 0.03, 0.016))
+                 for d in necks_mm)
+    tendons = tuple(Tendon(f"T{j + 1}", 0.011, j * math.pi / 2, 9) for j in range(4))
+    return Robot("bench10", mods, tendons, gravity=(0, 0, 0), stiffness_law=LAW)
+
+
+def cases_for(true):
+    loads = {"a": {"T1": 2.0}, "b": {"T2": 1.6, "T1": 0.6}, "c": {"T4": 3.0, "T1": 1.0}}
+    out = []
+    for name, t in loads.items():
+        s = solve_shape(true, tensions=t)
+        out.append(LoadCase(name, tensions=t, gravity=False,
+                            targets=(PointTarget(9, s.tip), PointTarget(4, s.tops[4]))))
+    return out
+
+
+def run(label, true, **kw):
+    start = robot(np.full(10, 5.0))
+    cases = cases_for(true)
+    t0 = time.perf_counter()
+    d = design_necks(start, cases, tolerance_report=False, **kw)
+    dt = time.perf_counter() - t0
+    return {"run": label, "time_s": dt, "success": d.success,
+            "max_error_mm": max(c.max_error_mm for c in d.cases),
+            "iterations": d.stats["iterations"], "statics_solves": d.stats["statics_solves"],
+            "necks_mm": d.necks_mm.round(3).tolist(), "method": d.stats["method"]}
+
+
+def main():
+    cont = robot([7, 7, 6.5, 6, 5, 5, 4.5, 4, 3.5, 3.5])
+    three = robot([7, 7, 7, 5, 5, 5, 3.5, 3.5, 3.5, 3.5])
+    cat = np.arange(3.0, 7.01, 0.5) * MM
+    rows = [run("continuous (warm-up: builds the casadi functions)", cont),
+            run("continuous", cont),
+            run("catalog 9, <=3 types, local", three, catalog=cat, max_types=3,
+                discrete="local"),
+            run("catalog 9, <=3 types, bonmin", three, catalog=cat, max_types=3,
+                discrete="bonmin"),
+            run("catalog 9, <=3 types, auto (default)", three, catalog=cat, max_types=3)]
+    print(f"{'run':52s} {'time_s':>7s} {'ok':>3s} {'err_mm':>8s} {'iters':>6s} {'solves':>7s}")
+    for r in rows:
+        print(f"{r['run']:52s} {r['time_s']:7.2f} {'y' if r['success'] else 'n':>3s} "
+              f"{r['max_error_mm']:8.3f} {r['iterations']:6d} {r['statics_solves']:7d}")
+    out = Path(__file__).parent / "results" / "design.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"goals": {"continuous_s": 2.0, "catalog_s": 10.0},
+                               "rows": rows}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
