@@ -41,7 +41,7 @@ def _plane_axes(shape):
 
 
 def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = True,
-               obstacles: bool = True, contacts: bool = True, force_scale: float = 5.0,
+               obstacles: bool = True, contacts: bool = True, force_scale: float | None = None,
                title: str | None = None):
     """Draw ``shape`` of ``robot``.
 
@@ -53,8 +53,8 @@ def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = Tru
         A 3D Axes for ``view="3d"``; created if None.
     view : {"auto", "3d", "planar"}
         "auto": planar when the shape was solved planar.
-    force_scale : float
-        Contact-force arrows, mm per N.
+    force_scale : float, optional
+        Contact-force arrows, mm per N (default: the largest is 15 % of the robot's length).
 
     Returns
     -------
@@ -84,9 +84,19 @@ def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = Tru
     ax.plot(*P(line), color="0.4", lw=1)
     for i in range(shape.n_modules):
         seg = np.array([shape.frames[i][:3, 3], shape.tops[i]])
-        lw = 2 * robot.modules[i].segment.radius / MM / 2
-        ax.plot(*P(seg), color="tab:blue", lw=max(2.0, lw), solid_capstyle="round",
-                alpha=0.6)
+        if three:
+            ax.plot(*P(seg), color="tab:blue", lw=6, solid_capstyle="round", alpha=0.6)
+        else:       # the capsule outline, to scale
+            x, z = P(seg)
+            a, b = np.array([x[0], z[0]]), np.array([x[1], z[1]])
+            r = robot.modules[i].segment.radius / MM
+            d = b - a
+            ang = np.arctan2(d[1], d[0])
+            t1 = np.linspace(ang - np.pi / 2, ang + np.pi / 2, 12)
+            t2 = t1 + np.pi
+            outline = np.vstack([b + r * np.column_stack([np.cos(t1), np.sin(t1)]),
+                                 a + r * np.column_stack([np.cos(t2), np.sin(t2)])])
+            ax.fill(outline[:, 0], outline[:, 1], color="tab:blue", alpha=0.35, lw=0)
     ax.plot(*P(shape.pivots), "o", color="k", ms=3, label="pivots")
     if tendons:
         colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -97,7 +107,10 @@ def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = Tru
     if obstacles:
         for o in robot.obstacles:
             _draw_obstacle(ax, o, P, three, e)
-    if contacts:
+    if contacts and shape.contacts:
+        if force_scale is None:       # the largest arrow: 15 % of the robot's length
+            fmax = max(c.magnitude for c in shape.contacts)
+            force_scale = 0.15 * robot.total_length() / MM / max(fmax, 1e-12)
         for c in shape.contacts:
             a = c.point
             b = c.point + c.force * force_scale * MM
