@@ -550,12 +550,48 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
             z, active = zc, act
         else:
             ok = False
+    loaded = [nm for nm in names if tensions.get(nm, 0.0) > 0 or nm in pulls]
     if not ok:
+        crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, loaded)
+        hint = (f"; tendon {crossed[0][0]} folds joint {crossed[0][1] + 1} until its holes "
+                "meet: the load is more than the joints can hold in the pivot model (lower "
+                "it or stiffen the joints)") if crossed else ""
         raise ConvergenceError(
             f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
-            f"Newton iterations", residual=res)
+            f"Newton iterations{hint}", residual=res)
+    crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, loaded)
+    if crossed:
+        raise ConvergenceError(
+            f"solve_shape found only an unphysical equilibrium for robot {robot.name!r}: "
+            f"tendon {crossed[0][0]} is pulled through joint {crossed[0][1] + 1} (its holes "
+            "crossed); the load is more than the joints can hold in the pivot model",
+            residual=res)
     return _make_shape(robot, model, sysd, system, fwd_call, z, p, res, total_its, mask,
                        active, is_planar, key)
+
+
+def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
+    """(tendon, joint) pairs whose span has turned over: the upper hole went past the lower
+    one along the joint's mean axis (s · (z_prev + z_next) <= 0)."""
+    if not names or not np.all(np.isfinite(q)):
+        return []
+    out = fwd_call(q, p)
+    n = model.n
+    rot = out[1].reshape(3, n, 3).transpose(1, 0, 2)
+    lower = out[2].T
+    tops = out[3].T
+    bad = []
+    for name in names:
+        t = robot.tendon(name)
+        hole = t.hole()
+        R_prev, o_prev = np.eye(3), np.zeros(3)
+        for i in range(t.end_module + 1):
+            s = (lower[i] + rot[i] @ hole) - (o_prev + R_prev @ hole)
+            if s @ (R_prev[:, 2] + rot[i][:, 2]) <= 0:
+                bad.append((name, i))
+                break
+            R_prev, o_prev = rot[i], tops[i]
+    return bad
 
 
 def _callables(model, sysd, compiled):
