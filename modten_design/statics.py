@@ -553,30 +553,40 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
     loaded = [nm for nm in names if tensions.get(nm, 0.0) > 0 or nm in pulls]
     if not ok:
         crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, loaded)
-        hint = (f"; tendon {crossed[0][0]} folds joint {crossed[0][1] + 1} until its holes "
-                "meet: the load is more than the joints can hold in the pivot model (lower "
-                "it or stiffen the joints)") if crossed else ""
+        hint = (f"; tendon {crossed[0][0]} has folded joint {crossed[0][1] + 1} past the "
+                "pivot model's reach: the load is more than the joints can hold (lower it or "
+                "stiffen the joints)") if crossed else ""
         raise ConvergenceError(
             f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
             f"Newton iterations{hint}", residual=res)
-    crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, loaded)
+    taut = [nm for nm in names if tensions.get(nm, 0.0) > 0]
+    for k, j in enumerate(sysd["disp_index"]):
+        if active[k] and z[nq + k] > 1e-9:
+            taut.append(names[j])
+    crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, taut)
     if crossed:
         raise ConvergenceError(
             f"solve_shape found only an unphysical equilibrium for robot {robot.name!r}: "
-            f"tendon {crossed[0][0]} is pulled through joint {crossed[0][1] + 1} (its holes "
-            "crossed); the load is more than the joints can hold in the pivot model",
+            f"tendon {crossed[0][0]} no longer bends joint {crossed[0][1] + 1} toward its own "
+            "side (its holes crossed, or the joint folded away past the span); the load is "
+            "more than the joints can hold in the pivot model",
             residual=res)
     return _make_shape(robot, model, sysd, system, fwd_call, z, p, res, total_its, mask,
                        active, is_planar, key)
 
 
 def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
-    """(tendon, joint) pairs whose span has turned over: the upper hole went past the lower
-    one along the joint's mean axis (s · (z_prev + z_next) <= 0)."""
+    """(tendon, joint) pairs where a loaded tendon no longer bends its joint toward its own
+    side: the moment of its span about the pivot, (x_up − pivot) × (−s), has turned against
+    the hole's side.  That happens when the holes cross (a bend toward the tendon of about
+    2 atan(a/r), 95° for the reference joint) or when the joint is folded so far away from
+    the tendon that the straight span would cut through the joint (about 180° − 2 atan(a/r)):
+    shapes the pivot model cannot reach by loading from straight."""
     if not names or not np.all(np.isfinite(q)):
         return []
     out = fwd_call(q, p)
     n = model.n
+    pivots = out[0].T
     rot = out[1].reshape(3, n, 3).transpose(1, 0, 2)
     lower = out[2].T
     tops = out[3].T
@@ -584,10 +594,12 @@ def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
     for name in names:
         t = robot.tendon(name)
         hole = t.hole()
+        side = np.array([-math.sin(t.angle), math.cos(t.angle), 0.0])
         R_prev, o_prev = np.eye(3), np.zeros(3)
         for i in range(t.end_module + 1):
-            s = (lower[i] + rot[i] @ hole) - (o_prev + R_prev @ hole)
-            if s @ (R_prev[:, 2] + rot[i][:, 2]) <= 0:
+            up = lower[i] + rot[i] @ hole
+            s = up - (o_prev + R_prev @ hole)
+            if np.cross(up - pivots[i], -s) @ (R_prev @ side) <= 0:
                 bad.append((name, i))
                 break
             R_prev, o_prev = rot[i], tops[i]

@@ -373,3 +373,17 @@ def test_off_plane_sphere_pushes_the_robot_sideways_without_penetration():
                    key=lambda x: x[0])
     same = solve_shape(robot, tensions={"T1": 6.0}, forces=loads, contact=False, q0=s)
     np.testing.assert_allclose(same.pivots, s.pivots, atol=1e-10)
+
+
+def test_unphysical_equilibria_are_refused():
+    # a very soft joint under a large tension: the only equilibria of the pivot model have
+    # the joint folded beyond where the tendon's holes cross
+    with pytest.raises(ConvergenceError, match="unphysical|past the pivot model's reach"):
+        solve_shape(make_robot(1, k=0.01), tensions={"T1": 5.0})
+    # a strong pull is fine: the span shortens to 2(a cos(θ/2) − r sin(θ/2)) = h − pull,
+    # and the perpendicular tendon held at its length goes slack
+    s = solve_shape(make_robot(1, k=0.05), pulls={"T1": 0.02, "T2": 0.0})
+    theta = brentq(lambda t: 2 * (H / 2 * math.cos(t / 2) - RT * math.sin(t / 2)) - 0.004,
+                   0, 2, xtol=1e-15)
+    np.testing.assert_allclose(s.lam[0], theta, atol=1e-10)
+    assert s.lam[0] > math.radians(70) and s.tensions["T2"] == 0.0
