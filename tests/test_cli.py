@@ -1,0 +1,74 @@
+"""Every subcommand: --help with an example, and bad input gives one clear line and exit 2."""
+import argparse
+import subprocess
+import sys
+
+import pytest
+
+from modten_design.cli import build_parser, main
+
+
+def _leaf_commands():
+    """All runnable command paths, e.g. ('stiffness', 'fit'), found from the parser itself."""
+    def walk(parser, path):
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            yield path
+            return
+        for name, child in subs[0].choices.items():
+            yield from walk(child, path + (name,))
+    yield from walk(build_parser(), ())
+
+
+LEAVES = sorted(_leaf_commands())
+
+
+def test_every_documented_command_exists():
+    tops = {leaf[0] for leaf in LEAVES}
+    assert tops >= {"demo", "stiffness", "fea", "shape", "design", "mesh", "export"}
+    assert ("stiffness", "fit") in LEAVES and ("export", "mjcf") in LEAVES
+
+
+@pytest.mark.parametrize("path", LEAVES, ids=lambda p: " ".join(p))
+def test_help_has_an_example(path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(list(path) + ["--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert "example" in out.lower() and "modten " + " ".join(path) in out
+
+
+# one bad invocation per command: a missing input file, or a bad value
+BAD = {
+    ("demo",): ["-o", "{file}"],                       # output is an existing file
+    ("design",): ["/nonexistent/task.toml"],
+    ("shape",): ["/nonexistent/robot.toml"],
+    ("stiffness", "fit"): ["/nonexistent/table.csv"],
+    ("stiffness", "neck"): ["nan-ish"],
+    ("fea", "sweep"): ["--necks", "7:3:0.5", "-o", "{tmp}/out"],
+    ("mesh", "joint"): ["--neck", "-1", "-o", "{tmp}/j.stl"],
+    ("mesh", "catalog"): ["/nonexistent/catalog.toml", "-o", "{tmp}/cat"],
+    ("mesh", "set"): ["/nonexistent/robot.toml", "-o", "{tmp}/set"],
+    ("mesh", "preview"): ["/nonexistent/robot.toml", "-o", "{tmp}/p.glb"],
+    ("export", "mjcf"): ["/nonexistent/robot.toml", "-o", "{tmp}/r.xml"],
+    ("export", "urdf"): ["/nonexistent/robot.toml", "-o", "{tmp}/r.urdf"],
+}
+
+
+def test_every_command_has_a_bad_input_case():
+    assert set(LEAVES) <= set(BAD), set(LEAVES) - set(BAD)
+
+
+@pytest.mark.parametrize("path", sorted(BAD), ids=lambda p: " ".join(p))
+def test_bad_input_is_one_line_and_exit_2(path, tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    args = [a.replace("{tmp}", str(tmp_path)).replace("{file}", str(afile)) for a in BAD[path]]
+    proc = subprocess.run([sys.executable, "-m", "modten_design.cli", *path, *args],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    err = proc.stderr.strip()
+    assert err and "Traceback" not in err, err
+    assert len(err.splitlines()) == 1, err
+    # nothing but our own input file was left in the temporary folder
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
