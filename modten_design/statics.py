@@ -105,6 +105,8 @@ class Shape:
         The solver's coordinates (see :mod:`modten_design.model`), for warm starts.
     state : ndarray
         Full unknown vector (q, tensions of pulled tendons, contact forces).
+    axis : ndarray (3,) or None
+        Bending axis of a planar solve.
     warnings : tuple of str
     """
 
@@ -130,6 +132,7 @@ class Shape:
     state: np.ndarray = field(default=None, repr=False)
     warnings: tuple = ()
     key: tuple = field(default=(), repr=False)
+    axis: np.ndarray = field(default=None, repr=False)
 
     @property
     def n_modules(self) -> int:
@@ -512,8 +515,8 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
     if isinstance(q0, Shape):
         if q0.key == key:
             z0 = q0.state.copy()
-        elif len(q0.q) == nq:
-            z0[:nq] = q0.q
+        else:
+            z0[:nq] = _convert_q(q0, model, u)
     elif q0 is not None:
         qa = np.asarray(q0, float).reshape(-1)
         if qa.size != nq or not np.all(np.isfinite(qa)):
@@ -604,6 +607,28 @@ def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
                 break
             R_prev, o_prev = rot[i], tops[i]
     return bad
+
+
+def _convert_q(shape, model, u) -> np.ndarray:
+    """A shape's coordinates in another parametrisation of the same robot (for warm starts):
+    rotation vectors per joint, mapped to planar angles, tilt vectors or full vectors."""
+    n, nq = model.n, model.q_size
+    if shape.n_modules != n:
+        return np.zeros(nq)
+    qs = np.asarray(shape.q, float)
+    if len(qs) == n and shape.axis is not None:          # planar: ω = q u
+        w = np.outer(qs, shape.axis)
+    elif len(qs) == 2 * n:
+        w = np.column_stack([qs.reshape(n, 2), np.zeros(n)])
+    elif len(qs) == 3 * n:
+        w = qs.reshape(n, 3)
+    else:
+        return np.zeros(nq)
+    if model.spec.planar:
+        return w @ u
+    if model.spec.twist:
+        return w.ravel()
+    return w[:, :2].ravel()
 
 
 def _callables(model, sysd, compiled):
@@ -730,7 +755,8 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
                  tendon_lengths={nm: float(ell[j]) for j, nm in enumerate(names)},
                  contacts=contacts, converged=True, stable=stable, stability_note=note,
                  hessian=Hs, residual=float(res), iterations=int(its),
-                 planar=is_planar, q=q.copy(), state=z.copy(), warnings=tuple(warns), key=key)
+                 planar=is_planar, q=q.copy(), state=z.copy(), warnings=tuple(warns), key=key,
+                 axis=None if not is_planar else p[model.layout["planar_axis"]].copy())
 
 
 def _twist_angles(rel: np.ndarray) -> np.ndarray:

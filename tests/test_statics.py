@@ -387,3 +387,15 @@ def test_unphysical_equilibria_are_refused():
                    0, 2, xtol=1e-15)
     np.testing.assert_allclose(s.lam[0], theta, atol=1e-10)
     assert s.lam[0] > math.radians(70) and s.tensions["T2"] == 0.0
+
+
+def test_warm_start_across_parametrisations():
+    robot = make_robot(6)
+    planar = solve_shape(robot, tensions={"T1": 8.0})
+    for kw in (dict(planar=False), dict(twist=True)):
+        cold = solve_shape(robot, tensions={"T1": 8.0, "T2": 0.01}, **kw)
+        warm = solve_shape(robot, tensions={"T1": 8.0, "T2": 0.01}, q0=planar, **kw)
+        np.testing.assert_allclose(warm.pivots, cold.pivots, atol=1e-12)
+        assert warm.iterations < cold.iterations
+        back = solve_shape(robot, tensions={"T1": 8.0}, q0=warm)
+        assert back.planar and back.iterations <= 3
