@@ -897,7 +897,29 @@ NB03 = [
     print(f"all targets met after re-tuning in {met} of 8 simulated prints")
     """),
     md("""
-    ## 6. Hand the design to printing
+    ## 6. Another task: wrap a sphere
+
+    The paper's second demo grasps a sphere of about 12 cm. In `examples/grasp_sphere.toml`
+    the sphere is a real obstacle of the load case (frictionless contact, no penetration) and
+    the five distal segments must all touch it; the tension is free. Without a catalog the
+    necks come out continuous: a stiff base that carries the robot to the sphere, a soft
+    section that wraps.
+    """),
+    code("""
+    grasp_task = load_task(EXAMPLES / "grasp_sphere.toml")
+    print(grasp_task.description)
+    t = time.perf_counter()
+    grasp = design_task(grasp_task, tolerance_report=False, discrete="local")
+    print(f"designed in {time.perf_counter() - t:.1f} s: success {grasp.success} {grasp.reason}")
+    print("necks mm:", np.round(grasp.necks_mm, 2).tolist(), "| T1:",
+          round(grasp.free_tensions["grasp"]["T1"], 3), "N")
+    for c in grasp.cases[0].shape.contacts:
+        print(f"  segment {c.module + 1} presses on the sphere with {c.magnitude:.3f} N")
+    plot_design_case(grasp, 0, case=grasp_task.cases[0], view="planar")
+    plt.show()
+    """),
+    md("""
+    ## 7. Hand the design to printing
 
     The designed robot is a robot file like any other; notebook 04 turns it into STL files.
     Here we only write it to a temporary folder and list its joint set.
