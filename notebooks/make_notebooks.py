@@ -273,6 +273,41 @@ NB01 = [
               f"{j.k1 / kb:8.2f}")
     """),
     md("""
+    ### Where the stiffening comes from: the boundary condition
+
+    The open FE model of the package (`modten_design.fea`) can rerun one joint in a few
+    seconds on a coarse mesh. The bundled tables use the `"pivot"` condition: the upper face
+    turns rigidly about the joint's centre, its position prescribed, as the pivot model of the
+    statics assumes. Under a pure moment (`"moment"`: the face turns and is free to move) the
+    same joint has no axial force on it. Comparing the two shows how much of the 30°
+    stiffening is the joint's material and shape, and how much is the constraint.
+    """),
+    code("""
+    from modten_design.fea import mesh_joint as fe_mesh
+    from modten_design.fea import solve_bending
+
+    geom = reference_joint(5.0)
+    mesh = fe_mesh(geom, "coarse")        # coarse: seconds, not minutes
+    t = time.perf_counter()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for bc in ("pivot", "moment"):
+        curve = solve_bending(geom, bc=bc, mesh=mesh)
+        sec = curve.secant_stiffness() / NMM_PER_DEG
+        ax.plot(curve.angle[1:] / DEG, sec, "o-", ms=3, label=f"bc = {bc!r}")
+        print(f"{bc:>7}: fitted k {curve.fitted_stiffness() / NMM_PER_DEG:.3f} N·mm/deg, secant "
+              f"{sec[0]:.3f} at 3° -> {sec[-1]:.3f} at 30°, axial force at 30° "
+              f"{curve.axial_force[-1]:+.2f} N")
+    print(f"beam theory (small angles, pure moment): "
+          f"{geom.beam_stiffness(E) / NMM_PER_DEG:.3f} N·mm/deg; two FE solves took "
+          f"{time.perf_counter() - t:.1f} s")
+    ax.set_xlabel("bend angle θ [deg]")
+    ax.set_ylabel("secant stiffness M/θ [N·mm/deg]")
+    ax.set_title("neck 5 mm, coarse mesh")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    plt.show()
+    """),
+    md("""
     ## 6. Invert the law: which neck for a wanted stiffness?
 
     Because the law is monotone over its range, `law.neck_for(k)` has one answer (found by
@@ -323,7 +358,7 @@ NB01 = [
     `shared/reference/modten_release.md`): across necks of 3 to 7 mm "the fitted stiffness
     rises from roughly 2 to 8 N·mm/deg". That is a ratio k₇/k₃ ≈ 4, an apparent exponent
     n = ln 4 / ln(7/3) ≈ 1.6. A neck-dominated hinge scales as d^3.5 to d⁴ (k₇/k₃ ≈ 17–21,
-    physics.md), and so does our FE data. The hourglass itself (end diameter, length, profile)
+    physics.md), and our FE data come close (the table below). The hourglass itself (end diameter, length, profile)
     was never published, so our reference joint is a reconstruction, and nobody has published
     why the paper's trend is so flat. Candidates (physics.md): a compliance in series with the
     neck (the "series" law can express it), strain stiffening of thin necks at 30°, a
@@ -373,8 +408,10 @@ NB01 = [
     md("""
     ## What to take away
 
-    - One stiffness per joint is an average: these joints stiffen noticeably by 30°, so a
-      shape predicted with k is best near mid-range bends.
+    - One stiffness per joint is an average: under the pivot condition these joints stiffen
+      noticeably by 30°, so a shape predicted with k is best near mid-range bends. Under a
+      pure moment the curve is nearly straight: state the boundary condition with every
+      stiffness.
     - Pick a law by how well it *predicts* (leave-one-out), not by how well it fits, and never
       use a quadratic outside its data.
     - The fit band is narrow; a ±0.1 mm print error on the neck is the larger uncertainty.
