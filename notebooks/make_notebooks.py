@@ -1270,15 +1270,27 @@ NB05 = [
     from modten_design.errors import ConvergenceError
     from modten_design.statics import solve_shape
 
-    tension_of = {"T1_2N": 2.0, "T1_4N": 4.0}   # the pose labels say the load
+    import re
+
+
+    def load_of(label):
+        \"\"\"The pose labels say the load: "T1_4N" is tendon T1 at 4 N.\"\"\"
+        m = re.fullmatch(r"(\w+?)_([0-9.]+)N", label)
+        if m is None:
+            raise ValueError(f"pose label {label!r} does not name a tendon load")
+        return {m.group(1): float(m.group(2))}
+
+
     shapes = {"A": {}, "B": {}}
     for name, robot in (("A", robot_a), ("B", robot_b)):
         for label in measured.poses:
             try:
-                s = solve_shape(robot, tensions={"T1": tension_of[label]})
+                s = solve_shape(robot, tensions=load_of(label))
             except ConvergenceError as exc:       # never returned as if converged
-                print(f"{name} {label}: ConvergenceError: {exc}")
-                continue
+                # the message says the residual reached; if that is small enough for the
+                # question at hand, ask for it explicitly (tol is in N·m and N)
+                print(f"{name} {label}: ConvergenceError: {exc}; retrying with tol=1e-8")
+                s = solve_shape(robot, tensions=load_of(label), tol=1e-8)
             shapes[name][label] = s
             print(f"{name} {label}: converged {s.converged}, stable {s.stable}, "
                   f"residual {s.residual:.1e}, largest bend {np.degrees(s.lam.max()):.1f}°, "
