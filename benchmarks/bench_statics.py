@@ -109,35 +109,54 @@ def bench_sweep(robot, n_cases, **kw):
 
 
 def bench_mujoco(robot, repeat):
+    """MuJoCo's static Newton beside ours on the same model, interleaved per repetition so
+    both see the same machine load (the machine is shared)."""
     import mujoco
     m = mujoco.MjModel.from_xml_string(robot_to_mjcf(robot, LOADS))
     d = mujoco.MjData(m)
-
-    def cold(i):
-        mujoco.mj_resetDataKeyframe(m, d, 0)
-        return mujoco_equilibrium(m, d)
-
-    t_cold, (qpos, its, res) = timed(cold, repeat)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco_equilibrium(m, d)
     q_eq = d.qpos.copy()
+    kw = dict(twist=True, torsion_stiffness=K)
+    ref = {c: solve_shape(robot, tensions=LOADS, compiled=c, **kw) for c in (False, True)}
 
-    def warm(i):
+    def loads(i):
+        return {k: v * (1 + 1e-3 * ((i % 7) - 3)) for k, v in LOADS.items()}
+
+    t = {k: [] for k in ("mj_warm", "mj_cold", "vm_warm", "vm_cold", "cc_warm", "cc_cold")}
+    its = 0
+    for i in range(repeat):
+        ctrl = [loads(i).get(tn.name, 0.0) for tn in robot.tendons]
+        t0 = time.perf_counter()
         d.qpos[:] = q_eq
-        d.ctrl[:] = [LOADS.get(t.name, 0.0) * (1 + 1e-3 * ((i % 7) - 3)) for t in robot.tendons]
-        return mujoco_equilibrium(m, d)
-
-    t_warm, _ = timed(warm, repeat)
+        d.ctrl[:] = ctrl
+        mujoco_equilibrium(m, d)
+        t["mj_warm"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        mujoco.mj_resetData(m, d)
+        d.ctrl[:] = ctrl
+        _, its, _ = mujoco_equilibrium(m, d)
+        t["mj_cold"].append(time.perf_counter() - t0)
+        for c, tag in ((False, "vm"), (True, "cc")):
+            t0 = time.perf_counter()
+            solve_shape(robot, tensions=loads(i), q0=ref[c], compiled=c, **kw)
+            t[f"{tag}_warm"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            solve_shape(robot, tensions=loads(i), compiled=c, **kw)
+            t[f"{tag}_cold"].append(time.perf_counter() - t0)
+    med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
     # accuracy against our twist model
     mujoco.mj_resetDataKeyframe(m, d, 0)
     mujoco_equilibrium(m, d)
     th, lam, _ = mujoco_joint_angles(m, d, robot.n_modules)
-    ours = solve_shape(robot, tensions=LOADS, twist=True, torsion_stiffness=K)
+    ours = ref[False]
     dm = np.column_stack([np.sin(lam) * np.cos(th), np.sin(lam) * np.sin(th), np.cos(lam)])
     ds = np.column_stack([np.sin(ours.lam) * np.cos(ours.theta),
                           np.sin(ours.lam) * np.sin(ours.theta), np.cos(ours.lam)])
     err = float(np.degrees(np.arccos(np.clip(np.sum(dm * ds, axis=1), -1, 1))).max())
-    # settling by simulation
+    # settling by simulation, until within 0.01° of the static solution and at rest
     mujoco.mj_resetDataKeyframe(m, d, 0)
-    t = time.perf_counter()
+    t0 = time.perf_counter()
     steps = 0
     while steps < 100000:
         mujoco.mj_step(m, d)
@@ -146,10 +165,13 @@ def bench_mujoco(robot, repeat):
             th2, lam2, _ = mujoco_joint_angles(m, d, robot.n_modules)
             if np.max(np.abs(lam2 - lam)) < math.radians(0.01) and np.max(np.abs(d.qvel)) < 1e-4:
                 break
-    settle = time.perf_counter() - t
-    return {"newton_cold_ms": 1e3 * t_cold, "newton_warm_ms": 1e3 * t_warm,
-            "newton_iterations": its, "max_axis_error_deg_vs_ours": err,
-            "settle_ms": 1e3 * settle, "settle_steps": steps, "timestep_s": m.opt.timestep}
+    settle = time.perf_counter() - t0
+    return {"newton_warm_ms": med["mj_warm"], "newton_cold_ms": med["mj_cold"],
+            "newton_iterations_cold": its, "ours_twist_vm_warm_ms": med["vm_warm"],
+            "ours_twist_vm_cold_ms": med["vm_cold"], "ours_twist_compiled_warm_ms":
+            med["cc_warm"], "ours_twist_compiled_cold_ms": med["cc_cold"],
+            "max_axis_error_deg_vs_ours": err, "settle_ms": 1e3 * settle,
+            "settle_steps": steps, "timestep_s": m.opt.timestep}
 
 
 def main(argv=None):
@@ -178,16 +200,17 @@ def main(argv=None):
     C["sweep_1000_compiled"] = bench_sweep(robot, 1000, compiled=True)
     C["sweep_1000_vm"] = bench_sweep(robot, 1000 if not args.quick else 200)
     try:
-        C["mujoco_10"] = bench_mujoco(robot, max(10, rep // 5))
+        C["mujoco_10"] = bench_mujoco(robot, max(20, rep // 2))
     except ImportError:
         C["mujoco_10"] = {"error": "mujoco not installed"}
     mj = C["mujoco_10"]
-    if "newton_warm_ms" in mj:
+    if "newton_warm_ms" in mj:      # interleaved timings: the same machine load
         res["speedup_vs_mujoco_newton"] = {
-            "warm_twist_compiled": mj["newton_warm_ms"] / C["3d_10_twist_compiled"]["warm_ms"],
-            "cold_twist_compiled": mj["newton_cold_ms"] / C["3d_10_twist_compiled"]["cold_ms"],
-            "warm_twist_vm": mj["newton_warm_ms"] / C["3d_10_twist_vm"]["warm_ms"],
-            "cold_twist_vm": mj["newton_cold_ms"] / C["3d_10_twist_vm"]["cold_ms"],
+            "warm_twist_compiled": mj["newton_warm_ms"] / mj["ours_twist_compiled_warm_ms"],
+            "cold_twist_compiled": mj["newton_cold_ms"] / mj["ours_twist_compiled_cold_ms"],
+            "warm_twist_vm": mj["newton_warm_ms"] / mj["ours_twist_vm_warm_ms"],
+            "cold_twist_vm": mj["newton_cold_ms"] / mj["ours_twist_vm_cold_ms"],
+            "settle_vs_warm_twist_compiled": mj["settle_ms"] / mj["ours_twist_compiled_warm_ms"],
         }
     print(f"{'case':<24} {'warm ms':>9} {'cold ms':>9} {'its w/c':>8} {'first s':>8}")
     for name, r in C.items():
@@ -202,6 +225,10 @@ def main(argv=None):
         print(f"{'mujoco_10 Newton':<24} {mj['newton_warm_ms']:>9.3f} {mj['newton_cold_ms']:>9.3f}"
               f"  settle by mj_step {mj['settle_ms']:.1f} ms ({mj['settle_steps']} steps); "
               f"max axis difference to ours {mj['max_axis_error_deg_vs_ours']:.2e} deg")
+        print(f"{'  interleaved: ours VM':<24} {mj['ours_twist_vm_warm_ms']:>9.3f} "
+              f"{mj['ours_twist_vm_cold_ms']:>9.3f}")
+        print(f"{'  interleaved: compiled':<24} {mj['ours_twist_compiled_warm_ms']:>9.3f} "
+              f"{mj['ours_twist_compiled_cold_ms']:>9.3f}")
         print("speed-up vs MuJoCo Newton: " + ", ".join(
             f"{k} {v:.1f}x" for k, v in res["speedup_vs_mujoco_newton"].items()))
     out = Path(args.output)

@@ -226,7 +226,6 @@ def mujoco_settle(m, d, *, duration: float = 20.0, vel_tol: float = 1e-9):
 
 def mujoco_joint_angles(m, d, n: int):
     """Per ball joint, (θ, λ, twist) in rad from the relative quaternions of ``d.qpos``."""
-    from .model import rotation_vector  # noqa: F401  (same conventions as the model)
     from .statics import _twist_angle
     theta, lam, tw = np.zeros(n), np.zeros(n), np.zeros(n)
     for i in range(n):

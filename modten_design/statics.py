@@ -562,23 +562,11 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         raise ConvergenceError(
             f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
             f"Newton iterations{hint}", residual=res)
-    taut = [nm for nm in names if tensions.get(nm, 0.0) > 0]
-    for k, j in enumerate(sysd["disp_index"]):
-        if active[k] and z[nq + k] > 1e-9:
-            taut.append(names[j])
-    crossed = _crossed_spans(robot, model, fwd_call, z[:nq], p, taut)
-    if crossed:
-        raise ConvergenceError(
-            f"solve_shape found only an unphysical equilibrium for robot {robot.name!r}: "
-            f"tendon {crossed[0][0]} no longer bends joint {crossed[0][1] + 1} toward its own "
-            "side (its holes crossed, or the joint folded away past the span); the load is "
-            "more than the joints can hold in the pivot model",
-            residual=res)
     return _make_shape(robot, model, sysd, system, fwd_call, z, p, res, total_its, mask,
                        active, is_planar, key)
 
 
-def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
+def _crossed_spans(robot, model, fwd_call, q, p, names, out=None) -> list:
     """(tendon, joint) pairs where a loaded tendon no longer bends its joint toward its own
     side: the moment of its span about the pivot, (x_up − pivot) × (−s), has turned against
     the hole's side.  That happens when the holes cross (a bend toward the tendon of about
@@ -587,25 +575,30 @@ def _crossed_spans(robot, model, fwd_call, q, p, names) -> list:
     shapes the pivot model cannot reach by loading from straight."""
     if not names or not np.all(np.isfinite(q)):
         return []
-    out = fwd_call(q, p)
+    if out is None:
+        out = fwd_call(q, p)
     n = model.n
     pivots = out[0].T
     rot = out[1].reshape(3, n, 3).transpose(1, 0, 2)
     lower = out[2].T
     tops = out[3].T
+    R_prev = np.concatenate([np.eye(3)[None], rot[:-1]])
+    o_prev = np.vstack([np.zeros(3), tops[:-1]])
     bad = []
     for name in names:
         t = robot.tendon(name)
         hole = t.hole()
         side = np.array([-math.sin(t.angle), math.cos(t.angle), 0.0])
-        R_prev, o_prev = np.eye(3), np.zeros(3)
-        for i in range(t.end_module + 1):
-            up = lower[i] + rot[i] @ hole
-            s = up - (o_prev + R_prev @ hole)
-            if np.cross(up - pivots[i], -s) @ (R_prev @ side) <= 0:
-                bad.append((name, i))
-                break
-            R_prev, o_prev = rot[i], tops[i]
+        up = lower + rot @ hole
+        s = (o_prev + R_prev @ hole) - up                 # −span: tension pulls up → low
+        a = up - pivots
+        m = np.column_stack([a[:, 1] * s[:, 2] - a[:, 2] * s[:, 1],
+                             a[:, 2] * s[:, 0] - a[:, 0] * s[:, 2],
+                             a[:, 0] * s[:, 1] - a[:, 1] * s[:, 0]])
+        turn = np.einsum("ij,ij->i", m, R_prev @ side)
+        hit = np.nonzero(turn[:t.end_module + 1] <= 0)[0]
+        if hit.size:
+            bad.append((name, int(hit[0])))
     return bad
 
 
@@ -657,6 +650,20 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
     n = model.n
     q = z[:nq]
     out = fwd_call(q, p)
+    names = robot.tendon_names
+    L = model.layout
+    taut = [nm for j, nm in enumerate(names) if not mask[j] and p[L["tension"].start + j] > 0]
+    for k, j in enumerate(sysd["disp_index"]):
+        if active[k] and z[nq + k] > 1e-9:
+            taut.append(names[j])
+    crossed = _crossed_spans(robot, model, fwd_call, q, p, taut, out)
+    if crossed:
+        raise ConvergenceError(
+            f"solve_shape found only an unphysical equilibrium for robot {robot.name!r}: "
+            f"tendon {crossed[0][0]} no longer bends joint {crossed[0][1] + 1} toward its own "
+            "side (its holes crossed, or the joint folded away past the span); the load is "
+            "more than the joints can hold in the pivot model",
+            residual=res)
     pivots = out[0].T
     rot = out[1]
     lower = out[2]
@@ -675,8 +682,6 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
         Rs = frames[:, :3, :3]
         prev = np.concatenate([np.eye(3)[None], Rs[:-1]])
         twist = _twist_angles(np.einsum("nji,njk->nik", prev, Rs))
-    names = robot.tendon_names
-    L = model.layout
     tensions, slacks = {}, {}
     for j, name in enumerate(names):
         tensions[name] = 0.0 if mask[j] else float(p[L["tension"].start + j])
