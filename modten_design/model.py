@@ -191,7 +191,9 @@ class Model:
     forward : casadi.Function  (q, p) -> named outputs
         ``pivots`` (3, n), ``rot`` (3, 3n) segment rotations side by side, ``lower`` and
         ``top`` (3, n) face centres, ``com`` (3, n), ``tip`` (3, 1), ``dirs`` (3, n) each
-        joint's next axis in the previous frame, ``lengths`` (m, 1) tendon lengths, m.
+        joint's next axis in the previous frame, ``lengths`` (m, 1) tendon lengths, m;
+        ``turn`` (m, n) > 0 while tendon j still bends joint i toward its own side (1 past
+        its anchor), ``twist`` (n, 1) each joint's twist about its axis, rad.
     lengths : casadi.Function  (q, p) -> ℓ (m,)  and ``length_jacobian`` (q, p) -> ∂ℓ/∂q
     gaps : casadi.Function  (q, p) -> (g, points, normals)
         Gaps (m), robot surface points (3, nc) and unit normals (3, nc) pointing from the
@@ -317,6 +319,30 @@ class Model:
                 total += _span(coefs[i], x, y, tr[j], h[i] / 2)
             lengths.append(total)
         ell = ca.vertcat(*lengths) if lengths else ca.SX.zeros(0)
+
+        # does each tendon still bend each joint toward its own side?  turn = (x_up − pivot)
+        # × (x_low − x_up) · (side axis): > 0 in the pivot model's reach (see statics)
+        turn = ca.SX.ones(m, n)
+        for j, end in enumerate(spec.tendon_ends):
+            hole = ca.vertcat(tr[j] * ca.cos(ta[j]), tr[j] * ca.sin(ta[j]), 0)
+            side = ca.vertcat(-ca.sin(ta[j]), ca.cos(ta[j]), 0)
+            R_prev, o_prev = ca.SX.eye(3), ca.SX.zeros(3)
+            for i in range(end + 1):
+                up = lowers[i] + ca.mtimes(rots[i], hole)
+                sv = o_prev + ca.mtimes(R_prev, hole) - up
+                turn[j, i] = ca.dot(ca.cross(up - pivots[i], sv), ca.mtimes(R_prev, side))
+                R_prev, o_prev = rots[i], tops[i]
+        # twist ψ of each joint: Rel = R_min(d) R_z(ψ), d = Rel e_z (0 without twist)
+        twists = []
+        for i in range(n):
+            if not spec.twist:
+                twists.append(ca.SX(0))
+                continue
+            d, ex = rels[i][:, 2], rels[i][:, 0]
+            f = 1 / (1 + d[2])
+            c0 = (1 - d[0] ** 2 * f) * ex[0] - d[0] * d[1] * f * ex[1] - d[0] * ex[2]
+            c1 = -d[0] * d[1] * f * ex[0] + (1 - d[1] ** 2 * f) * ex[1] - d[1] * ex[2]
+            twists.append(ca.atan2(c1, c0))
         self._friction_forces = None
         if spec.friction:
             self._friction_forces = self._capstan(q, rels, P("friction"))
@@ -410,8 +436,9 @@ class Model:
         self.forward = ca.Function(
             "forward", [q, p],
             [cat(pivots), cat(rots), cat(lowers), cat(tops), cat(coms), tops[-1], cat(dirs),
-             ell],
-            ["q", "p"], ["pivots", "rot", "lower", "top", "com", "tip", "dirs", "lengths"])
+             ell, turn, ca.vertcat(*twists)],
+            ["q", "p"], ["pivots", "rot", "lower", "top", "com", "tip", "dirs", "lengths",
+                         "turn", "twist"])
         self.lengths = ca.Function("lengths", [q, p], [ell], ["q", "p"], ["l"])
         self.length_jacobian = ca.Function("length_jacobian", [q, p], [self._J_ell],
                                            ["q", "p"], ["dl"])

@@ -577,26 +577,11 @@ def _crossed_spans(robot, model, fwd_call, q, p, names, out=None) -> list:
         return []
     if out is None:
         out = fwd_call(q, p)
-    n = model.n
-    pivots = out[0].T
-    rot = out[1].reshape(3, n, 3).transpose(1, 0, 2)
-    lower = out[2].T
-    tops = out[3].T
-    R_prev = np.concatenate([np.eye(3)[None], rot[:-1]])
-    o_prev = np.vstack([np.zeros(3), tops[:-1]])
+    turn = out[8]
     bad = []
+    all_names = robot.tendon_names
     for name in names:
-        t = robot.tendon(name)
-        hole = t.hole()
-        side = np.array([-math.sin(t.angle), math.cos(t.angle), 0.0])
-        up = lower + rot @ hole
-        s = (o_prev + R_prev @ hole) - up                 # −span: tension pulls up → low
-        a = up - pivots
-        m = np.column_stack([a[:, 1] * s[:, 2] - a[:, 2] * s[:, 1],
-                             a[:, 2] * s[:, 0] - a[:, 0] * s[:, 2],
-                             a[:, 0] * s[:, 1] - a[:, 1] * s[:, 0]])
-        turn = np.einsum("ij,ij->i", m, R_prev @ side)
-        hit = np.nonzero(turn[:t.end_module + 1] <= 0)[0]
+        hit = np.nonzero(turn[all_names.index(name)] <= 0)[0]
         if hit.size:
             bad.append((name, int(hit[0])))
     return bad
@@ -677,11 +662,7 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
     frames[:, 3, 3] = 1.0
     theta = np.arctan2(dirs[1], dirs[0])
     lam = np.arctan2(np.hypot(dirs[0], dirs[1]), dirs[2])
-    twist = np.zeros(n)
-    if model.spec.twist:
-        Rs = frames[:, :3, :3]
-        prev = np.concatenate([np.eye(3)[None], Rs[:-1]])
-        twist = _twist_angles(np.einsum("nji,njk->nik", prev, Rs))
+    twist = out[9].ravel()
     tensions, slacks = {}, {}
     for j, name in enumerate(names):
         tensions[name] = 0.0 if mask[j] else float(p[L["tension"].start + j])
