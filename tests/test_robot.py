@@ -137,3 +137,24 @@ def test_tendon_past_the_last_module():
         Robot("r", (m, m), (Tendon("T1", 0.011, 0.0, 2),))
     with pytest.raises(ParameterError, match="used twice"):
         Robot("r", (m, m), (Tendon("T1", 0.011, 0.0, 1), Tendon("T1", 0.011, 1.0, 1)))
+
+
+def test_stiffness_table_law_file_and_fea_data(tmp_path):
+    from modten_design.stiffness import default_law
+    fea = Path(str(files("modten_design.fea_data")))
+    if not any(fea.glob("*.csv")):
+        pytest.skip("no bundled FEA tables")
+    law = default_law()
+    law.save(tmp_path / "law.json")
+    text = EXAMPLE.read_text()
+    (tmp_path / "a.toml").write_text(text + '\n[stiffness]\nlaw_file = "law.json"\n')
+    r = load_robot(tmp_path / "a.toml")
+    np.testing.assert_allclose(r.stiffnesses(), law.stiffness(r.necks), rtol=1e-12)
+    (tmp_path / "b.toml").write_text(text + f'\n[stiffness]\nfea_data = "{fea}"\n'
+                                     'kind = "quadratic"\n')
+    r2 = load_robot(tmp_path / "b.toml")
+    assert r2.law().kind == "quadratic"
+    assert np.all(np.diff(r2.stiffnesses()[[0, 3, 6]]) < 0)     # thinner neck, softer
+    (tmp_path / "c.toml").write_text(text + '\n[stiffness]\nlaw_fle = "x.json"\n')
+    with pytest.raises(ParameterError, match=r"law_fle.*\[stiffness\].*law_file"):
+        load_robot(tmp_path / "c.toml")
