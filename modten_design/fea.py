@@ -284,7 +284,8 @@ def mesh_joint(profile, quality="fine") -> JointMesh:
         """Point of the central square's boundary at ring parameter σ ∈ [0, 2nc]."""
         h = nc / 2.0
         x = np.where(sig <= h, a, np.where(sig <= 3 * h, a * (1.0 - (sig - h) / h), -a))
-        y = np.where(sig <= h, a * sig / h, np.where(sig <= 3 * h, a, a * (1.0 - (sig - 3 * h) / h)))
+        y = np.where(sig <= h, a * sig / h,
+                     np.where(sig <= 3 * h, a, a * (1.0 - (sig - 3 * h) / h)))
         return x, y
 
     def physical(kind, p1, p2, zeta):

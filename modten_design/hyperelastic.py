@@ -383,7 +383,8 @@ def read_uniaxial_csv(path):
     return np.array(lam), np.array(stress)
 
 
-def fit_uniaxial_csv(path, *, model: str = "neo-hookean", poisson: float = 0.47) -> HyperelasticFit:
+def fit_uniaxial_csv(path, *, model: str = "neo-hookean",
+                     poisson: float = 0.47) -> HyperelasticFit:
     """Read a D412-style table with :func:`read_uniaxial_csv` and fit ``model`` to it."""
     lam, stress = read_uniaxial_csv(path)
     return fit_hyperelastic(lam, stress, model=model, poisson=poisson,

@@ -4,7 +4,6 @@ References first: beam theory for a slender cylinder, skfem's own linear-elastic
 the energy (M = dW/dθ), mirror symmetry, mesh convergence; then errors and the CLI.
 """
 import json
-import math
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from modten_design.fea import (Cylinder, MeshSpec, mesh_joint, solve_bending,
                                solve_linear_bending)
 from modten_design.joint import HourglassJoint, reference_joint
 from modten_design.material import TPU_95A
-from modten_design.units import DEG, MM, NMM
+from modten_design.units import DEG, MM
 
 E = TPU_95A.youngs_modulus
 TINY = MeshSpec(n_square=2, n_ring=1, n_axial=6)

@@ -79,7 +79,10 @@ def register(sub):
 
     p = sub.add_parser("fea", help="open FE characterisation of joints (scikit-fem)",
                        formatter_class=RawDefaultsFormatter,
-                       description=__doc__,
+                       description="Open FE characterisation of hourglass joints "
+                                   "(scikit-fem): 'modten fea sweep' bends one joint per neck "
+                                   "to 30 deg (the paper's protocol) and writes one "
+                                   "moment-angle table per neck plus sweep.json.",
                        epilog="example:\n  modten fea sweep --necks 3:7:0.5 --quality fine "
                               "-o fea_data/")
     s = p.add_subparsers(dest="fea_command", metavar="SUBCOMMAND")
