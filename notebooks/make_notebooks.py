@@ -363,8 +363,10 @@ NB01 = [
     why the paper's trend is so flat. Candidates (physics.md): a compliance in series with the
     neck (the "series" law can express it), strain stiffening of thin necks at 30°, a
     geometry that changed with the neck, or a different boundary condition. The next cell
-    puts numbers on the gap; if `fea_data/README.md` (written with the FE sweep) explains it
-    further, its text is printed.
+    puts numbers on the gap, for both boundary conditions when the second set
+    (`fea_data/moment_bc/`) is there: the condition moves the level by a quarter but hardly
+    the exponent, so it does not explain the flat published trend. If `fea_data/README.md`
+    (written with the FE sweep) explains more, its text is printed.
     """),
     code("""
     from modten_design.stiffness import PUBLISHED_RANGE
@@ -376,6 +378,14 @@ NB01 = [
     print(f"{'':>12} {'k(3 mm)':>8} {'k(7 mm)':>8} {'k7/k3':>6} {'n':>5}   [N·mm/deg]")
     print(f"{'published':>12} {k3_pub:8.2f} {k7_pub:8.2f} {k7_pub / k3_pub:6.1f} {n_pub:5.2f}")
     print(f"{'our FE law':>12} {k3:8.2f} {k7:8.2f} {k7 / k3:6.1f} {n_ours:5.2f}")
+    # the same sweep under the pure-moment condition, when the FE helper bundled it
+    other_bc = FEA_DATA / "moment_bc"
+    if other_bc.is_dir():
+        law_m = compare_laws(fit_joint_stiffness(read_fea(other_bc))).best
+        k3m, k7m = (law_m.stiffness(x * MM) / NMM_PER_DEG for x in (d3, d7))
+        n_m = np.log(k7m / k3m) / np.log(d7 / d3)
+        print(f"{'pure moment':>12} {k3m:8.2f} {k7m:8.2f} {k7m / k3m:6.1f} {n_m:5.2f}"
+              "   (fea_data/moment_bc)")
     print(f"ratio ours/published: {k3 / k3_pub:.2f} at 3 mm, {k7 / k7_pub:.2f} at 7 mm")
     print("source of the published figures:", PUBLISHED_RANGE["source"])
 
