@@ -648,8 +648,10 @@ class Model:
         """
         spec = self.spec
         L = self.layout
-        key = ("params", spec, None if stiffness is None else tuple(np.ravel(stiffness)),
-               None if torsion_stiffness is None else tuple(np.ravel(torsion_stiffness)))
+        key = ("params", spec,
+               None if stiffness is None else np.asarray(stiffness, float).tobytes(),
+               None if torsion_stiffness is None else
+               np.asarray(torsion_stiffness, float).tobytes())
         cache = getattr(robot, "_cache", None)
         base = cache.get(key) if cache is not None else None
         if base is None:
@@ -657,13 +659,18 @@ class Model:
             if cache is not None:
                 cache[key] = base
         p = base.copy()
-        names = robot.tendon_names
-        for name, value in (tensions or {}).items():
-            p[L["tension"].start + names.index(name)] = value
-        for name, value in (pulls or {}).items():
-            p[L["pull"].start + names.index(name)] = value
-        for name, value in (friction or {}).items():
-            p[L["friction"].start + names.index(name)] = value
+        index = cache.get("tendon_index") if cache is not None else None
+        if index is None:
+            index = {t.name: j for j, t in enumerate(robot.tendons)}
+            if cache is not None:
+                cache["tendon_index"] = index
+        for block, values in (("tension", tensions), ("pull", pulls), ("friction", friction)):
+            if values:
+                start = L[block].start
+                for name, value in values.items():
+                    if name not in index:
+                        robot.tendon(name)          # ParameterError naming the known ones
+                    p[start + index[name]] = value
         if gravity is not None:
             p[L["gravity"]] = gravity
         if tip_force is not None:
@@ -774,15 +781,80 @@ def build_model(robot, *, twist: bool = False, planar: bool = False, force_modul
     The cache key is the structure (:class:`ModelSpec`), not the numbers: robots with other
     stiffnesses, lengths or loads reuse the same Functions.
     """
+    cache = getattr(robot, "_cache", None)
+    key = ("model", bool(twist), bool(planar), tuple(int(i) for i in force_modules),
+           tuple(int(i) for i in moment_modules), bool(with_obstacles), bool(friction))
+    if cache is not None and key in cache:      # robots are frozen: same structure
+        return cache[key]
     spec = ModelSpec(robot.n_modules, tuple(t.end_module for t in robot.tendons),
                      tuple(o.kind for o in robot.obstacles) if with_obstacles else (),
                      tuple(int(i) for i in force_modules), tuple(int(i) for i in moment_modules),
                      bool(twist) and not planar, bool(planar), bool(friction))
-    return _build_cached(spec)
+    model = _build_cached(spec)
+    if cache is not None:
+        cache[key] = model
+    return model
 
 
 # =========================================================================== compiled code
-class CompiledFunction:
+class _NumpyIO:
+    """Inputs and outputs of a casadi Function in two preallocated float arrays.
+
+    Each call copies the inputs into the input arena, evaluates, copies the output arena
+    once and returns views of that fresh copy shaped as the outputs (dense; sparse outputs
+    are scattered into zeros).  The returned arrays never alias a later call's.
+    """
+
+    def _setup_io(self, fn):
+        self.fn = fn
+        self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
+        slots_in = [max(n, 1) for n in self._sizes]
+        self._in = np.zeros(sum(slots_in))
+        self._in_offsets = np.concatenate([[0], np.cumsum(slots_in)[:-1]]).astype(int)
+        self._in_views = [self._in[o:o + n] for o, n in zip(self._in_offsets, slots_in)]
+        nnz = [fn.nnz_out(i) for i in range(fn.n_out())]
+        slots_out = [max(n, 1) for n in nnz]
+        self._out = np.zeros(sum(slots_out))
+        self._out_offsets = np.concatenate([[0], np.cumsum(slots_out)[:-1]]).astype(int)
+        self._out_views = [self._out[o:o + n] for o, n in zip(self._out_offsets, slots_out)]
+        self._unpack = [_unpacker(fn, i, int(o)) for i, o in enumerate(self._out_offsets)]
+
+    def _load(self, inputs):
+        for i, x in enumerate(inputs):
+            size = self._sizes[i]
+            if type(x) is not np.ndarray or x.ndim != 1 or x.dtype != np.float64:
+                x = np.asarray(x, dtype=float).ravel()
+            if x.size != size:
+                raise ParameterError(f"input {i} of {self.fn.name()} must have "
+                                     f"{size} values, got {x.size}")
+            if size:
+                self._in_views[i][:] = x
+
+    def _results(self):
+        flat = self._out.copy()
+        return [unpack(flat) for unpack in self._unpack]
+
+
+def _unpacker(fn, i, offset):
+    """flat output arena -> dense ``(rows, cols)`` array of output i."""
+    sp = fn.sparsity_out(i)
+    rows, cols = sp.size1(), sp.size2()
+    nnz = fn.nnz_out(i)
+    if nnz == rows * cols:            # dense: the nonzeros are column-major
+        stop = offset + nnz
+        return lambda flat: flat[offset:stop].reshape(cols, rows).T
+    r, c = sp.get_triplet()
+    idx = np.asarray(r, int) * cols + np.asarray(c, int)
+    stop = offset + nnz
+
+    def scatter(flat):
+        dense = np.zeros(rows * cols)
+        dense[idx] = flat[offset:stop]
+        return dense.reshape(rows, cols)
+    return scatter
+
+
+class CompiledFunction(_NumpyIO):
     """A casadi Function compiled to C (``Function.generate`` + the system C compiler) and
     called through ctypes: the same numbers as the casadi virtual machine, ~10× faster.
 
@@ -798,7 +870,6 @@ class CompiledFunction:
         import subprocess
         import tempfile
 
-        self.fn = fn
         folder = cache_dir or os.path.join(tempfile.gettempdir(), "modten_design_codegen")
         os.makedirs(folder, exist_ok=True)
         name = fn.name()
@@ -824,47 +895,51 @@ class CompiledFunction:
                 raise RuntimeError(f"compiling {name} failed: {proc.stderr[-500:]}")
             os.replace(tmp_lib, lib_path)
         lib = ctypes.CDLL(lib_path)
+        self._lib = lib
         self._fn = getattr(lib, name)
         sz = [ctypes.c_longlong() for _ in range(4)]
         getattr(lib, f"{name}_work")(*[ctypes.byref(x) for x in sz])
         n_arg, n_res, n_iw, n_w = [x.value for x in sz]
         DP = ctypes.POINTER(ctypes.c_double)
-        self._DP = DP
+        self._setup_io(fn)
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1))
         self._arg = (DP * max(n_arg, fn.n_in()))()
         self._res = (DP * max(n_res, fn.n_out()))()
+        for i, v in enumerate(self._in_views):
+            self._arg[i] = v.ctypes.data_as(DP)
+        for i, v in enumerate(self._out_views):
+            self._res[i] = v.ctypes.data_as(DP)
         self._iwp = self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
         self._wp = self._w.ctypes.data_as(DP)
-        self._bufs, self._scatter = [], []
-        for i in range(fn.n_out()):
-            buf = np.zeros(max(fn.nnz_out(i), 1))
-            self._bufs.append(buf)
-            self._res[i] = buf.ctypes.data_as(DP)
-            sp = fn.sparsity_out(i)
-            r, c = sp.get_triplet()
-            shape = (sp.size1(), sp.size2())
-            self._scatter.append((shape, np.asarray(r, int) * shape[1] + np.asarray(c, int),
-                                  fn.nnz_out(i)))
-        self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
-        self._inputs = []
-        for i, size in enumerate(self._sizes):
-            buf = np.zeros(max(size, 1))
-            self._inputs.append(buf)
-            self._arg[i] = buf.ctypes.data_as(DP)
 
     def __call__(self, *inputs):
-        for i, x in enumerate(inputs):
-            x = np.asarray(x, dtype=float).ravel()
-            if x.size != self._sizes[i]:
-                raise ParameterError(f"input {i} of {self.fn.name()} must have "
-                                     f"{self._sizes[i]} values, got {x.size}")
-            self._inputs[i][:x.size] = x
+        self._load(inputs)
         if self._fn(self._arg, self._res, self._iwp, self._wp, 0) != 0:
             raise RuntimeError(f"{self.fn.name()} failed")
-        out = []
-        for buf, (shape, idx, nnz) in zip(self._bufs, self._scatter):
-            dense = np.zeros(shape[0] * shape[1])
-            dense[idx] = buf[:nnz]
-            out.append(dense.reshape(shape))
-        return out
+        return self._results()
+
+
+class BufferedFunction(_NumpyIO):
+    """A casadi Function evaluated by casadi's virtual machine through ``Function.buffer``:
+    inputs and outputs live in preallocated numpy arrays, so a call costs the evaluation
+    itself and no conversion to and from ``casadi.DM`` (about half of ``Function.call``'s
+    time for the KKT system of a 10-module robot).
+
+    ``f(*inputs)`` takes dense float arrays (the inputs' sizes) and returns the outputs as
+    dense numpy arrays of the outputs' shapes, exactly the numbers of ``fn.call``.
+    Not thread-safe (one buffer per Function), like :class:`CompiledFunction`.
+    """
+
+    def __init__(self, fn):
+        self._buf, self._eval = fn.buffer()
+        self._setup_io(fn)
+        for i, v in enumerate(self._in_views):
+            self._buf.set_arg(i, memoryview(v))
+        for i, v in enumerate(self._out_views):
+            self._buf.set_res(i, memoryview(v))
+
+    def __call__(self, *inputs):
+        self._load(inputs)
+        self._eval()
+        return self._results()

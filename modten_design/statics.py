@@ -169,6 +169,14 @@ class Shape:
 
 
 # =========================================================================== validation
+def _names(robot) -> tuple:
+    """``robot.tendon_names``, kept in the robot's cache (robots are frozen)."""
+    names = robot._cache.get("tendon_names")
+    if names is None:
+        names = robot._cache["tendon_names"] = robot.tendon_names
+    return names
+
+
 def _check_named(values, robot, what):
     out = {}
     if values is None:
@@ -176,8 +184,10 @@ def _check_named(values, robot, what):
     if not isinstance(values, dict):
         raise ParameterError(f"{what} must be a dict tendon name -> value, got "
                              f"{type(values).__name__}")
+    known = _names(robot)
     for name, v in values.items():
-        robot.tendon(name)      # raises naming the known tendons
+        if name not in known:
+            robot.tendon(name)      # raises naming the known tendons
         try:
             x = float(v)
         except (TypeError, ValueError):
@@ -278,6 +288,38 @@ def planar_axis(robot, tensions, pulls, gravity, tip_force, forces, moments, con
 
 
 # =========================================================================== Newton
+_LAPACK = []
+
+
+def _lapack():
+    """(dgesv, dpotrf) from scipy's LAPACK wrappers, imported on first use: on the small
+    dense systems here they cost ~2 µs against ~10-20 µs for ``np.linalg.solve`` /
+    ``cholesky`` (whose Python-level checks dominate at n = 20)."""
+    if not _LAPACK:
+        from scipy.linalg.lapack import dgesv, dpotrf
+        _LAPACK.extend((dgesv, dpotrf))
+    return _LAPACK
+
+
+def _solve_dense(J, b):
+    """x with J x = b (LU with partial pivoting); least squares if J is singular."""
+    dgesv = _lapack()[0]
+    _, _, x, info = dgesv(J, b)
+    if info == 0:
+        return x
+    return np.linalg.lstsq(J, b, rcond=None)[0]
+
+
+def _is_positive_definite(Hs) -> bool:
+    """Hs (symmetric) positive definite beyond round-off: Cholesky of Hs − 1e-10 s I
+    succeeds, s the largest |diagonal| entry."""
+    scale = max(1e-300, float(np.abs(Hs.diagonal()).max()))
+    A = Hs.copy()
+    A.flat[::len(A) + 1] -= 1e-10 * scale
+    info = _lapack()[1](A, lower=1, clean=0, overwrite_a=1)[1]
+    return info == 0
+
+
 class _System:
     """The KKT Function of a model with an active set, evaluated in numpy.
 
@@ -290,8 +332,8 @@ class _System:
 
     def eval(self, z, p, active):
         last = self._last
-        if last is not None and last[1] is p and np.array_equal(last[0], z) and \
-                np.array_equal(last[2], active):
+        if last is not None and last[1] is p and (last[0] == z).all() and \
+                (last[2] == active).all():
             return last[3]
         F, C, JF, JC = self.call(z, p)
         F = F.ravel()
@@ -323,17 +365,14 @@ def _newton(system, z, p, active, tol, max_iter, max_step):
     """Damped Newton for one active set; returns (z, iterations, residual, ok, C)."""
     nq = system.nq
     Fs, J, _, C = system.eval(z, p, active)
-    nf = float(np.max(np.abs(Fs))) if Fs.size else 0.0
+    nf = float(np.abs(Fs).max()) if Fs.size else 0.0
     for it in range(max_iter):
         if not math.isfinite(nf):
             return z, it, nf, False, C
         if nf <= tol:
             return z, it, nf, True, C
-        try:
-            dz = np.linalg.solve(J, -Fs)
-        except np.linalg.LinAlgError:
-            dz = np.linalg.lstsq(J, -Fs, rcond=None)[0]
-        big = float(np.max(np.abs(dz[:nq]))) if nq else 0.0
+        dz = _solve_dense(J, -Fs)
+        big = float(np.abs(dz[:nq]).max()) if nq else 0.0
         if big > max_step:
             dz *= max_step / big
         phi = float(Fs @ Fs)
@@ -348,7 +387,7 @@ def _newton(system, z, p, active, tol, max_iter, max_step):
             if t < 1e-6:
                 return z, it + 1, nf, False, C
         z, Fs, J, C = zn, Fn, Jn, Cn
-        nf = float(np.max(np.abs(Fs)))
+        nf = float(np.abs(Fs).max())
     return z, max_iter, nf, nf <= tol, C
 
 
@@ -483,7 +522,7 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
                 mu[name] = v if sliding == "in" else -v
     if torsion_stiffness is not None:
         kt = np.asarray(torsion_stiffness, float).reshape(-1)
-        if kt.size != robot.n_modules or not np.all(np.isfinite(kt)) or np.any(kt <= 0):
+        if kt.size != robot.n_modules or not np.isfinite(kt).all() or (kt <= 0).any():
             raise ParameterError(f"torsion_stiffness must be {robot.n_modules} finite values "
                                  f"> 0 (N·m/rad), got {torsion_stiffness!r}")
     else:
@@ -494,7 +533,7 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
                         with_obstacles=use_contact, friction=bool(mu))
     p = model.params(robot, tensions=tensions, pulls=pulls, gravity=g, tip_force=tipf,
                      forces=fl, moments=ml, planar_axis=u, torsion_stiffness=kt, friction=mu)
-    names = robot.tendon_names
+    names = _names(robot)
     mask = tuple(nm in pulls for nm in names)
     sysd = model.system(mask, use_contact)
     nq, nd, nc, nz = model.q_size, sysd["nd"], sysd["nc"], sysd["nz"]
@@ -573,13 +612,16 @@ def _crossed_spans(robot, model, fwd_call, q, p, names, out=None) -> list:
     2 atan(a/r), 95° for the reference joint) or when the joint is folded so far away from
     the tendon that the straight span would cut through the joint (about 180° − 2 atan(a/r)):
     shapes the pivot model cannot reach by loading from straight."""
-    if not names or not np.all(np.isfinite(q)):
+    if not names or not np.isfinite(q).all():
         return []
     if out is None:
         out = fwd_call(q, p)
     turn = out[8]
+    all_names = _names(robot)
+    rows = [all_names.index(name) for name in names]
+    if not (turn[rows] <= 0).any():
+        return []
     bad = []
-    all_names = robot.tendon_names
     for name in names:
         hit = np.nonzero(turn[all_names.index(name)] <= 0)[0]
         if hit.size:
@@ -624,9 +666,17 @@ def _callables(model, sysd, compiled):
                 sysd["_compiled"] = None
         if sysd["_compiled"] is not None:
             return sysd["_compiled"], model._compiled_forward
-    kkt, fwd = sysd["KKT"], model.forward
-    return ((lambda z, p: [o.full() for o in kkt.call([z, p])]),
-            (lambda q, p: [o.full() for o in fwd.call([q, p])]))
+    if "_vm" not in sysd:
+        from .model import BufferedFunction
+        try:                        # numpy buffers: no casadi.DM conversions per call
+            sysd["_vm"] = BufferedFunction(sysd["KKT"])
+            if getattr(model, "_vm_forward", None) is None:
+                model._vm_forward = BufferedFunction(model.forward)
+        except (AttributeError, NotImplementedError, RuntimeError):   # casadi < 3.6
+            kkt, fwd = sysd["KKT"], model.forward
+            sysd["_vm"] = lambda z, p: [o.full() for o in kkt.call([z, p])]
+            model._vm_forward = lambda q, p: [o.full() for o in fwd.call([q, p])]
+    return sysd["_vm"], model._vm_forward
 
 
 def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, active, is_planar,
@@ -635,7 +685,7 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
     n = model.n
     q = z[:nq]
     out = fwd_call(q, p)
-    names = robot.tendon_names
+    names = _names(robot)
     L = model.layout
     taut = [nm for j, nm in enumerate(names) if not mask[j] and p[L["tension"].start + j] > 0]
     for k, j in enumerate(sysd["disp_index"]):
@@ -701,15 +751,8 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
         rank = int(np.sum(sv > 1e-10 * max(1.0, sv[0])))
         Z = Vt[rank:].T
         Hs = Z.T @ Hs @ Z
-    if Hs.size:
-        scale = max(1e-300, float(np.max(np.abs(np.diag(Hs)))))
-        try:        # positive definite (beyond round-off) ⇔ Cholesky succeeds
-            np.linalg.cholesky(Hs - 1e-10 * scale * np.eye(len(Hs)))
-            stable = True
-        except np.linalg.LinAlgError:
-            stable = False
-    else:
-        stable = True
+    # positive definite (beyond round-off) ⇔ Cholesky succeeds
+    stable = _is_positive_definite(Hs) if Hs.size else True
     if model.spec.friction:
         note = ("no potential (capstan friction): eigenvalues of the Jacobian's symmetric "
                 "part")
