@@ -141,6 +141,62 @@ def _span(coef, x, y, r, a):
     return ca.sqrt(2 * (r * r + a * a) - 2 * bil)
 
 
+def _coefficient_derivatives():
+    """casadi Function t -> (a, a', a'', b, b', b'') of :func:`_coefficients` in t = θ²."""
+    t = ca.SX.sym("t")
+    a, b, _ = _coefficients(t)
+    da, db = ca.jacobian(a, t), ca.jacobian(b, t)
+    return ca.Function("coef_d", [t], [a, da, ca.jacobian(da, t), b, db, ca.jacobian(db, t)])
+
+
+def _joint_tendon_terms(cd, w, spans):
+    """Gradient (3,) and Hessian (3, 3) in the rotation vector w of Σ T ℓ over the spans
+    crossing one joint, ``spans`` = [(T, x, y, r, a)]: :func:`_span` differentiated by hand
+    and summed before the outer products (far fewer operations than automatic
+    differentiation of all spans).
+
+    With t = |w|², Rel = I + s1(t)[w]× + s2(t)[w]×² (``cd`` = s1, s1', s1'', s2, s2', s2''
+    at t), a span is s = √(2(r² + a²) − 2 B), B = d + s1 c + s2 P with d = r² − a²,
+    c = g_c·w (g_c = 2a(−y, x, 0)), P = (g₁·w)(g₂·w) − t d (g₁ = (x, y, a), g₂ = (x, y, −a)):
+    ∇B = 2(s1' c + s2' P) w + s1 g_c + s2 ∇P,  ∇P = (g₁·w) g₂ + (g₂·w) g₁ − 2 d w,
+    ∇²B = 4(s1'' c + s2'' P) wwᵀ + 2(s1' c + s2' P) I + w uᵀ + u wᵀ + s2 ∇²P with
+    u = 2 s1' g_c + 2 s2' ∇P, ∇²P = g₁g₂ᵀ + g₂g₁ᵀ − 2d I;  ∇s = −∇B / s and
+    ∇²s = −∇²B / s − ∇B ∇Bᵀ / s³.
+    """
+    s1, s1p, s1pp, s2, s2p, s2pp = cd
+    t = ca.dot(w, w)
+    g = ca.SX.zeros(3)
+    outer = ca.SX.zeros(3, 3)
+    k_ww = k_I = k_hp = 0          # Σ κ (…) with κ = −T / s
+    hxx = hxy = hyy = hzz = 0      # Σ κ ∇²P entries (the z row/column has only zz)
+    u = ca.SX.zeros(3)
+    for T, x, y, r, a in spans:
+        d12 = r * r - a * a
+        gc = ca.vertcat(-2 * a * y, 2 * a * x, 0)
+        g1, g2 = ca.vertcat(x, y, a), ca.vertcat(x, y, -a)
+        c = ca.dot(gc, w)
+        v1, v2 = ca.dot(g1, w), ca.dot(g2, w)
+        P = v1 * v2 - t * d12
+        gP = v1 * g2 + v2 * g1 - 2 * d12 * w
+        B = d12 + s1 * c + s2 * P
+        gB = 2 * (s1p * c + s2p * P) * w + s1 * gc + s2 * gP
+        span = ca.sqrt(2 * (r * r + a * a) - 2 * B)
+        kappa = -T / span
+        g = g + kappa * gB
+        outer = outer - (kappa / span ** 2) * ca.mtimes(gB, gB.T)
+        k_ww = k_ww + kappa * (s1pp * c + s2pp * P)
+        k_I = k_I + kappa * (s1p * c + s2p * P)
+        u = u + kappa * (2 * s1p * gc + 2 * s2p * gP)
+        hxx, hxy, hyy = hxx + kappa * 2 * x * x, hxy + kappa * 2 * x * y, hyy + kappa * 2 * y * y
+        hzz = hzz - kappa * 2 * a * a
+        k_hp = k_hp + kappa * d12
+    HP = ca.vertcat(ca.horzcat(hxx, hxy, 0), ca.horzcat(hxy, hyy, 0), ca.horzcat(0, 0, hzz)) \
+        - 2 * k_hp * ca.SX.eye(3)
+    H = (4 * k_ww * ca.mtimes(w, w.T) + 2 * k_I * ca.SX.eye(3) + ca.mtimes(w, u.T)
+         + ca.mtimes(u, w.T) + s2 * HP - outer)
+    return g, H
+
+
 def _axis_rotation(u, angle):
     K = _skew(u)
     return ca.SX.eye(3) + ca.sin(angle) * K + (1 - ca.cos(angle)) * ca.mtimes(K, K)
@@ -385,11 +441,17 @@ class Model:
         g_ext = ca.vertcat(*[-ca.mtimes(Bs[k].T, Ms[k]) for k in range(n)])
         AB = [ca.mtimes(As[k], Bs[k]) for k in range(n)]
         blocks = [[None] * n for _ in range(n)]
+        # without moments the loads have a potential and the blocks are symmetric:
+        # A − Aᵀ = −[M]× (A = S − tr S I, S = Σ (x − p) fᵀ), so −Bⱼᵀ([M]× + A)B_k = −Bⱼᵀ Aᵀ B_k
+        # is the transpose of block (k, j): build the upper triangle only
+        symmetric = not spec.moment_modules
         for j in range(n):
-            CA = -ca.mtimes(Bs[j].T, _skew(Ms[j]) + As[j])
+            CA = None if symmetric else -ca.mtimes(Bs[j].T, _skew(Ms[j]) + As[j])
             for k in range(n):
                 if j < k:
                     blocks[j][k] = -ca.mtimes(Bs[j].T, AB[k])
+                elif j > k and symmetric:
+                    blocks[j][k] = blocks[k][j].T
                 elif j > k:
                     blocks[j][k] = ca.mtimes(CA, Bs[k])
                 else:
@@ -407,6 +469,15 @@ class Model:
         self._g_base, self._H_base = g_joint + g_ext, H_joint + H_ext
         self._ell = ell
         self._J_ell = ca.jacobian(ell, q) if m else ca.SX.zeros(0, self.q_size)
+        # per joint, the hand-differentiated spans of the tendons crossing it (3D only; the
+        # planar model's single angle is cheap to differentiate automatically)
+        self._span_terms = None
+        if not spec.planar and m:
+            cdf = _coefficient_derivatives()
+            self._span_terms = True
+            self._span_cd = [cdf(ca.dot(ws[i], ws[i])) for i in range(n)]
+            self._span_w = ws
+            self._E = E
 
         # contact candidates
         gaps, cpts, cnrm = [], [], []
@@ -456,6 +527,20 @@ class Model:
             ft = sum(Teff[j] * self._friction_forces[j] for j in range(self.m))
             res = res + ft
             jac = jac + ca.jacobian(ft, q)
+        elif self.m and self._span_terms is not None:
+            E = self._E
+            p = self._p_sym
+            tr, ta = self._p(p, "tendon_radius"), self._p(p, "tendon_angle")
+            h = self._p(p, "joint_length")
+            gs, Hs = [], []
+            for i in range(self.n):
+                spans = [(Teff[j], tr[j] * ca.cos(ta[j]), tr[j] * ca.sin(ta[j]), tr[j], h[i] / 2)
+                         for j, end in enumerate(self.spec.tendon_ends) if i <= end]
+                g_w, H_w = _joint_tendon_terms(self._span_cd[i], self._span_w[i], spans)
+                gs.append(ca.mtimes(E.T, g_w))
+                Hs.append(ca.mtimes(E.T, ca.mtimes(H_w, E)))
+            res = res + ca.vertcat(*gs)
+            jac = jac + ca.diagcat(*Hs)
         elif self.m:
             res = res + ca.mtimes(self._J_ell.T, Teff)
             jac = jac + ca.hessian(ca.dot(Teff, self._ell), q)[0]
