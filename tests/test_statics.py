@@ -177,6 +177,36 @@ def test_model_jacobian_matches_finite_differences(twist, planar):
     np.testing.assert_allclose(Jh, Jh.T, atol=1e-12)                 # a Hessian
 
 
+@pytest.mark.parametrize("twist", [False, True])
+def test_hand_written_tendon_derivatives_match_automatic_differentiation(twist):
+    # the tendon terms of the residual and Jacobian are differentiated by hand in model.py;
+    # casadi's automatic derivatives of the energy and of the residual are the reference,
+    # at straight, in the Taylor branch (|ω| < 0.1), at its switch and beyond
+    import casadi as ca
+    robot = make_robot(5, gravity=(0.3, -1.0, -9.81), stiffness=[0.3, 0.2, 0.4, 0.25, 0.3],
+                       end=None)
+    robot = Robot("ends", robot.modules, tuple(
+        Tendon(f"T{j + 1}", RT * (1 + 0.1 * j), math.radians(a), e)
+        for j, (a, e) in enumerate(((0, 4), (80, 2), (190, 4), (275, 0)))),
+        gravity=robot.gravity)
+    model = Model(ModelSpec(5, (4, 2, 4, 0), (), (), (), twist, False))
+    p = model.params(robot, tensions={"T1": 2.0, "T2": 1.5, "T3": 0.4, "T4": 3.0},
+                     tip_force=(0.1, 0.2, -0.3))
+    q = ca.SX.sym("q", model.q_size)
+    grad = ca.Function("g", [q], [ca.gradient(model.energy(q, p), q)])
+    jac = ca.Function("j", [q], [ca.jacobian(model.residual(q, p), q)])
+    rng = np.random.default_rng(7)
+    dirs = rng.normal(size=(4, model.q_size))
+    for scale in (0.0, 1e-7, 0.02, 0.0999, 0.1001, 0.6):
+        for d in dirs[:1] if scale == 0 else dirs:
+            qv = d / np.abs(d).max() * scale
+            r = model.residual(qv, p).full().ravel()
+            J = model.jacobian(qv, p).full()
+            np.testing.assert_allclose(r, grad(qv).full().ravel(), rtol=0, atol=1e-13)
+            np.testing.assert_allclose(J, jac(qv).full(), rtol=0, atol=1e-11)
+            np.testing.assert_allclose(J, J.T, rtol=0, atol=1e-13)
+
+
 def test_rotation_parametrisation_matches_the_modten_convention():
     # tilt vector (ωx, ωy): λ = |ω|, θ = atan2(−ωx, ωy)
     robot = make_robot(1)
