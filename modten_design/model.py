@@ -887,10 +887,13 @@ class _NumpyIO:
 
     Each call copies the inputs into the input arena, evaluates, copies the output arena
     once and returns views of that fresh copy shaped as the outputs (dense; sparse outputs
-    are scattered into zeros).  The returned arrays never alias a later call's.
+    are scattered into zeros).  The returned arrays never alias a later call's.  A lock
+    makes concurrent calls from several threads safe (they take turns).
     """
 
     def _setup_io(self, fn):
+        import threading
+        self._lock = threading.Lock()
         self.fn = fn
         self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
         slots_in = [max(n, 1) for n in self._sizes]
@@ -941,11 +944,14 @@ def _unpacker(fn, i, offset):
 
 class CompiledFunction(_NumpyIO):
     """A casadi Function compiled to C (``Function.generate`` + the system C compiler) and
-    called through ctypes: the same numbers as the casadi virtual machine, ~10× faster.
+    called through ctypes: the same numbers as the casadi virtual machine, about 4× faster
+    per evaluation than :class:`BufferedFunction` (10-module KKT system: ~7 µs against
+    ~30 µs on the 2-core benchmark machine, benchmarks/bench_statics.py).
 
     ``f(*inputs)`` takes dense float arrays (the inputs' sizes) and returns the outputs as
     dense numpy arrays of the outputs' shapes.  The shared library is cached on disk by the
-    hash of its C source, so each structure is compiled once per machine.
+    hash of its C source, so each structure is compiled once per machine (at -O1: about
+    2 s for the 10-module KKT system, 4 s with twist, 9 s for 30 modules).
     """
 
     def __init__(self, fn, *, flags=("-O1",), cache_dir=None):
@@ -999,10 +1005,11 @@ class CompiledFunction(_NumpyIO):
         self._wp = self._w.ctypes.data_as(DP)
 
     def __call__(self, *inputs):
-        self._load(inputs)
-        if self._fn(self._arg, self._res, self._iwp, self._wp, 0) != 0:
-            raise RuntimeError(f"{self.fn.name()} failed")
-        return self._results()
+        with self._lock:
+            self._load(inputs)
+            if self._fn(self._arg, self._res, self._iwp, self._wp, 0) != 0:
+                raise RuntimeError(f"{self.fn.name()} failed")
+            return self._results()
 
 
 class BufferedFunction(_NumpyIO):
@@ -1013,7 +1020,6 @@ class BufferedFunction(_NumpyIO):
 
     ``f(*inputs)`` takes dense float arrays (the inputs' sizes) and returns the outputs as
     dense numpy arrays of the outputs' shapes, exactly the numbers of ``fn.call``.
-    Not thread-safe (one buffer per Function), like :class:`CompiledFunction`.
     """
 
     def __init__(self, fn):
@@ -1025,6 +1031,7 @@ class BufferedFunction(_NumpyIO):
             self._buf.set_res(i, memoryview(v))
 
     def __call__(self, *inputs):
-        self._load(inputs)
-        self._eval()
-        return self._results()
+        with self._lock:
+            self._load(inputs)
+            self._eval()
+            return self._results()

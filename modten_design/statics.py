@@ -471,8 +471,11 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         the anchor) or "out" (being released: tension rises toward the anchor).
     compiled : bool
         Evaluate the model as C code compiled once per structure (needs a C compiler;
-        cached on disk; about 10× faster per evaluation, same numbers).  Falls back to
-        casadi's virtual machine with a RuntimeWarning if compiling fails.
+        cached on disk; the first use of a structure compiles for seconds: ~2 s for 10
+        modules, ~9 s for 30).  About 4× faster per evaluation than casadi's virtual
+        machine (the default, evaluated through numpy buffers), same numbers; a warm
+        10-module solve takes ~0.13 ms against ~0.22 ms (benchmarks/bench_statics.py).
+        Falls back to the virtual machine with a RuntimeWarning if compiling fails.
 
     Returns
     -------
