@@ -9,7 +9,7 @@ from ._common import (RawDefaultsFormatter, check_writable, parse_assignments, p
 
 EXAMPLE = """example:
   modten shape examples/modten10.toml --tension T1=4 --plot shape.png
-  modten shape examples/modten10.toml --pull T1=3 --pull T3=0 --tip-force 0,0.5,0 --json
+  modten shape examples/modten10.toml --pull T1=10 --tip-force 0,0.2,0 --json
 """
 
 
