@@ -45,7 +45,7 @@ Use
 >>> model.q_size
 4
 >>> import numpy as np
->>> float(np.abs(model.residual(np.zeros(4), p)).max()) > 0   # straight is not in equilibrium
+>>> float(np.abs(np.asarray(model.residual(np.zeros(4), p))).max()) > 0  # straight: not in equilibrium
 True
 """
 from __future__ import annotations
