@@ -358,15 +358,9 @@ NB01 = [
     `shared/reference/modten_release.md`): across necks of 3 to 7 mm "the fitted stiffness
     rises from roughly 2 to 8 N·mm/deg". That is a ratio k₇/k₃ ≈ 4, an apparent exponent
     n = ln 4 / ln(7/3) ≈ 1.6. A neck-dominated hinge scales as d^3.5 to d⁴ (k₇/k₃ ≈ 17–21,
-    physics.md), and our FE data come close (the table below). The hourglass itself (end diameter, length, profile)
-    was never published, so our reference joint is a reconstruction, and nobody has published
-    why the paper's trend is so flat. Candidates (physics.md): a compliance in series with the
-    neck (the "series" law can express it), strain stiffening of thin necks at 30°, a
-    geometry that changed with the neck, or a different boundary condition. The next cell
-    puts numbers on the gap, for both boundary conditions when the second set
-    (`fea_data/moment_bc/`) is there: the condition moves the level by a quarter but hardly
-    the exponent, so it does not explain the flat published trend. If `fea_data/README.md`
-    (written with the FE sweep) explains more, its text is printed.
+    physics.md), and our FE data come close. The next cell puts numbers on the gap, for both
+    boundary conditions (the second set, `fea_data/moment_bc/`, is the same sweep under a
+    pure moment).
     """),
     code("""
     from modten_design.stiffness import PUBLISHED_RANGE
@@ -377,24 +371,69 @@ NB01 = [
     n_ours = np.log(k7 / k3) / np.log(d7 / d3)
     print(f"{'':>12} {'k(3 mm)':>8} {'k(7 mm)':>8} {'k7/k3':>6} {'n':>5}   [N·mm/deg]")
     print(f"{'published':>12} {k3_pub:8.2f} {k7_pub:8.2f} {k7_pub / k3_pub:6.1f} {n_pub:5.2f}")
-    print(f"{'our FE law':>12} {k3:8.2f} {k7:8.2f} {k7 / k3:6.1f} {n_ours:5.2f}")
-    # the same sweep under the pure-moment condition, when the FE helper bundled it
+    print(f"{'FE, pivot':>12} {k3:8.2f} {k7:8.2f} {k7 / k3:6.1f} {n_ours:5.2f}   (fea_data/)")
     other_bc = FEA_DATA / "moment_bc"
     if other_bc.is_dir():
         law_m = compare_laws(fit_joint_stiffness(read_fea(other_bc))).best
         k3m, k7m = (law_m.stiffness(x * MM) / NMM_PER_DEG for x in (d3, d7))
         n_m = np.log(k7m / k3m) / np.log(d7 / d3)
-        print(f"{'pure moment':>12} {k3m:8.2f} {k7m:8.2f} {k7m / k3m:6.1f} {n_m:5.2f}"
-              "   (fea_data/moment_bc)")
-    print(f"ratio ours/published: {k3 / k3_pub:.2f} at 3 mm, {k7 / k7_pub:.2f} at 7 mm")
+        print(f"{'FE, moment':>12} {k3m:8.2f} {k7m:8.2f} {k7m / k3m:6.1f} {n_m:5.2f}"
+              "   (fea_data/moment_bc/)")
+    print(f"ratio ours (pivot) / published: {k3 / k3_pub:.2f} at 3 mm, {k7 / k7_pub:.2f} at 7 mm")
     print("source of the published figures:", PUBLISHED_RANGE["source"])
+    """),
+    md("""
+    Why do they differ? `fea_data/README.md` (written with the FE sweep) works through it:
+
+    - **It is not numerical.** At small angles the FE agrees with beam theory within a few
+      per cent (section 5; within 1.5 % under a pure moment), and the mesh is converged far
+      below that.
+    - **The geometry is not published.** Ours is a plausible reconstruction. A shorter body or
+      a sharper notch raises every k (k ∝ 1/√R), but not the ratio k₇/k₃.
+    - **The material scales every k alike.** Matching 8 N·mm/deg at 7 mm needs a larger E,
+      and then the 3 mm joint comes out far below 2.
+    - **Boundary condition and strain stiffening** flatten the trend only slightly (the table
+      above).
+    - **What remains lies outside a bare hourglass with fixed ends:** a stiffness of order
+      1–2 N·mm/deg *in parallel* with the joint that does not depend on d (something in the
+      paper's FE model that bridges the joint, another fixture), or a geometry that changed
+      with the neck. A compliance *in series* lowers the stiff end and cannot raise the 3 mm
+      joint.
+
+    The two-point arithmetic behind the material and the parallel-stiffness arguments takes
+    one cell. Nothing here is tuned into the package: the default law is our FE's.
+    """),
+    code("""
+    # (a) a stiffer material: k scales with E, so match the 7 mm joint and look at the 3 mm one
+    scale = k7_pub / k7
+    print(f"(a) E x {scale:.2f} = {scale * E / 1e6:.0f} MPa matches 8 N·mm/deg at 7 mm, "
+          f"then k(3 mm) = {scale * k3:.2f} N·mm/deg (published ≈ 2)")
+    # (b) a scale on E and a stiffness k_p in parallel, through both published points
+    s_b = (k7_pub - k3_pub) / (k7 - k3)
+    k_par = k3_pub - s_b * k3
+    print(f"(b) E x {s_b:.2f} ({s_b * E / 1e6:.0f} MPa) plus {k_par:.2f} N·mm/deg in parallel "
+          "passes through both published points")
+
+    dd = np.linspace(*law.range, 100)
+    kk_ours = law.stiffness(dd) / NMM_PER_DEG
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(dd / MM, kk_ours, label="our FE law (pivot)")
+    ax.plot(dd / MM, scale * kk_ours, "--", label=f"(a) E × {scale:.2f}")
+    ax.plot(dd / MM, s_b * kk_ours + k_par, "-.", label=f"(b) E × {s_b:.2f} + {k_par:.1f} parallel")
+    ax.plot([d3, d7], [k3_pub, k7_pub], "s", color="C3", mfc="none", ms=8, mew=1.5,
+            label="published (≈2, ≈8)")
+    ax.set_xlabel("neck diameter d [mm]")
+    ax.set_ylabel("k [N·mm/deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    plt.show()
 
     readme = FEA_DATA / "README.md"
-    if readme.is_file():
-        print("\\n--- fea_data/README.md ---\\n")
-        print(readme.read_text())
-    else:
-        print("\\n(fea_data/README.md is not there yet)")
+    if readme.is_file():    # the FE helper's own words on the comparison
+        text = readme.read_text()
+        head = "### Comparison with the published"
+        if head in text:
+            print(text[text.index(head):])
     """),
     md("""
     ## 9. Save the law, load it back
@@ -425,8 +464,9 @@ NB01 = [
     - Pick a law by how well it *predicts* (leave-one-out), not by how well it fits, and never
       use a quadratic outside its data.
     - The fit band is narrow; a ±0.1 mm print error on the neck is the larger uncertainty.
-    - Our reconstructed joint does not reproduce the published 2 → 8 N·mm/deg trend; anything
-      designed with it is a design for *our* joint.
+    - Our reconstructed joint does not reproduce the published 2 → 8 N·mm/deg trend, and no
+      change of size or material can: the trend needs something the bare hourglass does not
+      have. Anything designed with this law is a design for *our* joint.
     """),
     FOOTER,
 ]
