@@ -339,7 +339,13 @@ class ToleranceReport:
     labels : list of str
         ``case/target`` per row.
     linear_worst : ndarray (n_targets,)
-        Linearised worst-case error under ±δ on every neck: |e| + Σ|S| δ (m or rad).
+        Linearised worst-case error under ±δ on every neck (m or rad): for point and
+        direction targets the largest ‖e + J s δ‖ over the corners s ∈ {±1}^n of the box
+        (J the Jacobian of the target's error vector; exhaustive up to 14 necks, a flip
+        search beyond); for scalar targets |e| + Σ|∂e/∂d| δ.
+    linear_rms : ndarray (n_targets,) or None
+        Linearised root-mean-square error for independent uniform neck errors in ±δ:
+        √(‖e‖² + δ²/3 ‖J‖²_F) (the quantity ``robust="expected"`` minimises, per target).
     mc_samples : int
     mc_max_error : ndarray or None
         Per target, the largest error over the Monte Carlo samples (uniform in ±δ).
@@ -360,6 +366,7 @@ class ToleranceReport:
     mc_max_error: np.ndarray | None = None
     mc_p95: np.ndarray | None = None
     mc_success_rate: float | None = None
+    linear_rms: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         conv = np.array([1 / MM if u == "m" else 1 / DEG for u in self.units])
@@ -370,6 +377,8 @@ class ToleranceReport:
             unit = "mm" if self.units[j] == "m" else "deg"
             row = {"target": lab, "unit": unit, "nominal": self.nominal[j] * conv[j],
                    "linear_worst": self.linear_worst[j] * conv[j],
+                   "linear_rms": (None if self.linear_rms is None
+                                  else self.linear_rms[j] * conv[j]),
                    # per neck: change of the error per 0.1 mm of neck
                    "per_0.1mm": (self.sensitivity[j] * 0.1 * MM * conv[j]).tolist()}
             if self.mc_max_error is not None:
@@ -381,13 +390,14 @@ class ToleranceReport:
     def table(self) -> str:
         """A text table (mm / deg)."""
         d = self.to_dict()
-        head = f"{'target':32s} {'unit':>4s} {'nominal':>9s} {'lin.worst':>9s}"
+        head = f"{'target':32s} {'unit':>4s} {'nominal':>9s} {'lin.worst':>9s} {'lin.rms':>9s}"
         if self.mc_samples:
             head += f" {'MC p95':>9s} {'MC max':>9s}"
         lines = [f"print tolerance ±{self.tolerance / MM:g} mm on every neck", head]
         for row in d["targets"]:
             s = (f"{row['target'][:32]:32s} {row['unit']:>4s} {row['nominal']:9.3f} "
-                 f"{row['linear_worst']:9.3f}")
+                 f"{row['linear_worst']:9.3f} "
+                 f"{(row['linear_rms'] if row['linear_rms'] is not None else math.nan):9.3f}")
             if self.mc_samples:
                 s += f" {row['mc_p95']:9.3f} {row['mc_max']:9.3f}"
             lines.append(s)
@@ -793,7 +803,7 @@ class _NLP:
     """The casadi NLP over (neck groups, per scenario and case: q, T_d, λ; free tensions)."""
 
     def __init__(self, pcs, law, groups, lo_mm, hi_mm, bend_limit, tension_limit, tol, dtol,
-                 scenarios, robust, reg_center_mm, softmin_tau=1.0):
+                 scenarios, robust, reg_center_mm, softmin_tau=1.0, weights=None):
         import casadi as ca
 
         self.pcs, self.groups = pcs, groups
@@ -890,7 +900,9 @@ class _NLP:
                 ubg.append([np.inf])
             f = t
         else:
-            f = sum(terms_per_scen) / len(scenarios)
+            w = np.full(len(scenarios), 1.0 / len(scenarios)) if weights is None else \
+                np.asarray(weights, float)
+            f = sum(float(wi) * e for wi, e in zip(w, terms_per_scen))
         f = f + 1e-6 * ca.sumsqr(xs - ca.DM(reg_center_mm))
         self.x = ca.vertcat(*X)
         self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
@@ -1131,18 +1143,34 @@ def _tolerance_report(robot, pcs, necks, free, base_results, delta, mc_samples, 
     v0, spans, J = _vector_jacobian(at, necks, base_results, h)
     S = np.zeros((len(spans), n))
     worst = np.zeros(len(spans))
+    rms = np.zeros(len(spans))
+    rng_c = np.random.default_rng(seed)
     for j, (a, b, e) in enumerate(spans):
         Sj, vj = J[a:b], v0[a:b]
         S[j] = np.linalg.norm(Sj, axis=0)
         spread = np.abs(Sj) @ np.full(n, delta)
         if e.kind in ("point", "direction"):
-            worst[j] = np.linalg.norm(vj) + S[j] @ np.full(n, delta)
+            # the largest |v + J s δ| over the corners s of the box (the maximum of a convex
+            # function over a box is at a corner); exact for the linear model
+            worst[j] = math.sqrt(_worst_corner(vj, Sj * delta, rng_c)[1])
+            if e.kind == "direction":
+                worst[j] = 2 * math.asin(min(1.0, worst[j] / 2))   # chord -> angle
         elif e.kind == "keepout":
             worst[j] = max(0.0, e.detail["margin_mm"] * MM - (vj[0] - spread[0]))
         else:
             worst[j] = float(np.max(np.abs(vj) + spread))
+        # E ‖v + J δ‖² = ‖v‖² + δ²/3 ‖J‖²_F for independent uniform δ_i in ±δ
+        if e.kind in ("point", "direction"):
+            rms[j] = math.sqrt(float(vj @ vj) + delta ** 2 / 3 * float(np.sum(Sj ** 2)))
+            if e.kind == "direction":
+                rms[j] = 2 * math.asin(min(1.0, rms[j] / 2))
+        elif e.kind == "keepout":
+            rms[j] = e.value
+        else:
+            rms[j] = math.sqrt(float(np.max(vj ** 2 + delta ** 2 / 3 * np.sum(Sj ** 2,
+                                                                              axis=1))))
     rep = dict(tolerance=delta, sensitivity=S, labels=labels, units=units, nominal=e0,
-               linear_worst=worst, step=h)
+               linear_worst=worst, step=h, linear_rms=rms)
     if mc_samples:
         rng = np.random.default_rng(seed)
         E, ok = [], 0
@@ -1313,14 +1341,20 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     free0 = [np.array([0.5 * sum(c.free_tensions[nm]) for nm in pc.free])
              for c, pc in zip(cases, pcs)]
     rng = np.random.default_rng(seed)
-    scen = [np.zeros(n)]
+    delta_mm = print_tolerance / MM
+    scen, weights = [np.zeros(n)], None
     if robust:
-        for _ in range(int(robust_samples)):
-            scen.append(rng.choice([-1.0, 1.0], n) * print_tolerance / MM)
+        corners = _orthogonal_corners(n, int(robust_samples), rng)
+        scen += list(corners * delta_mm)
+        if robust == "expected":
+            # 2/3 on the nominal and 1/3 spread evenly on the corners: for a response linear
+            # in the necks this weighted mean of the squared errors equals their expectation
+            # under independent uniform ±δ (E δ_i² = δ²/3; Σ s = 0, Σ s sᵀ = m I)
+            weights = [2.0 / 3.0] + [1.0 / (3.0 * len(corners))] * len(corners)
     say(f"building the NLP: {len(cases)} case(s), {len(groups)} neck group(s), "
         f"{len(scen)} scenario(s)")
     nlp = _NLP(pcs, law, groups, lo / MM, hi / MM, bend_limit, tension_limit, tolerance,
-               direction_tolerance, scen, robust, d0g / MM)
+               direction_tolerance, scen, robust, d0g / MM, weights=weights)
 
     def warm_shapes(dg, free_list):
         d = nlp.G @ dg
@@ -1332,6 +1366,10 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
             except ConvergenceError:
                 shapes.append(None)
         return shapes
+
+    def set_nlp(new):
+        nonlocal nlp
+        nlp = new
 
     def run_nlp(dg, free_list, fix=None):
         x0 = nlp.x0(dg / MM, warm_shapes(dg, free_list), free_list)
@@ -1376,6 +1414,15 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                 dg, free_list, res, obj, ok, why, st = dg2, fr2, *r2, st2
             if st2.get("success", False):
                 break
+    if robust == "worst" and all(r.converged for r in res):
+        dg, free_list, res, obj, ok, why = _worst_case_rounds(
+            nlp_args=(pcs, law, groups, lo / MM, hi / MM, bend_limit, tension_limit, tolerance,
+                      direction_tolerance), scen=scen, d0g=d0g, dg=dg, free_list=free_list,
+            res=res, current=(obj, ok, why), robot=robot, delta=print_tolerance,
+            evaluate=evaluate, run_nlp=run_nlp, set_nlp=set_nlp, free_dict=free_dict,
+            eval_kw=dict(tolerance=tolerance, direction_tolerance=direction_tolerance,
+                         bend_limit=bend_limit, tension_limit=tension_limit),
+            counter=counter, stats=stats, rng=rng, say=say)
     stats["continuous_objective"] = obj
     if max_types is not None and catalog is None and len(np.unique(np.round(dg / MM, 6))) > \
             max_types:
@@ -1468,6 +1515,121 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                   catalog_choice=choice, types=types, cases=res, success=bool(ok),
                   reason=why, tolerance=tol_rep, stats=stats, bend_limit=bend_limit,
                   free_tensions=free_dict(free_list))
+
+
+def _orthogonal_corners(n, samples, rng):
+    """Corners of the tolerance box as rows ``s`` in {±1}^n, ``(m, n)``.
+
+    Columns of a Sylvester–Hadamard matrix of order ``2^⌈log2(n + 1)⌉`` without its all-ones
+    column (chosen and sign-flipped by ``rng``), repeated with fresh columns until there are at
+    least ``samples`` rows: Σ s = 0 and Σ s sᵀ = m I, so the corners are balanced (no neck is
+    biased to one side, no two necks are correlated) whatever their number.
+    """
+    order = 1
+    while order < n + 1:
+        order *= 2
+    H = np.array([[1.0]])
+    while H.shape[0] < order:
+        H = np.block([[H, H], [H, -H]])
+    out = []
+    while not out or len(out) * order < samples:
+        cols = rng.choice(np.arange(1, order), n, replace=False)
+        out.append(H[:, cols] * rng.choice([-1.0, 1.0], n))
+    return np.concatenate(out)
+
+
+def _worst_corner(b, A, rng, exhaustive_n=14, starts=16):
+    """The corner ``s`` in {±1}^n maximising ‖b + A s‖² and that value.
+
+    Exhaustive up to ``exhaustive_n`` necks (the maximum of a convex quadratic over a box is
+    at a corner); beyond, single-flip ascent from the sign patterns of Aᵀb, of the leading
+    singular vectors and of random starts.
+    """
+    n = A.shape[1]
+    if n <= exhaustive_n:
+        S = np.array(list(itertools.product([-1.0, 1.0], repeat=n)))
+        R = b[None, :] + S @ A.T
+        v = np.einsum("ij,ij->i", R, R)
+        i = int(np.argmax(v))
+        return S[i], float(v[i])
+    cand = [np.sign(A.T @ b + 1e-300)]
+    _, _, vt = np.linalg.svd(A, full_matrices=False)
+    cand += [np.sign(vt[0] + 1e-300), -np.sign(vt[0] + 1e-300)]
+    cand += [rng.choice([-1.0, 1.0], n) for _ in range(starts)]
+    best_s, best_v = None, -1.0
+    for s in cand:
+        s = np.where(s == 0, 1.0, s)
+        r = b + A @ s
+        v = float(r @ r)
+        improved = True
+        while improved:
+            improved = False
+            for i in range(n):
+                r2 = r - 2 * s[i] * A[:, i]
+                v2 = float(r2 @ r2)
+                if v2 > v + 1e-15 * max(1.0, v):
+                    s[i], r, v, improved = -s[i], r2, v2, True
+        if v > best_v:
+            best_s, best_v = s.copy(), v
+    return best_s, best_v
+
+
+def _worst_case_rounds(*, nlp_args, scen, d0g, dg, free_list, res, current, robot, delta,
+                       evaluate, run_nlp, set_nlp, free_dict, eval_kw, counter, stats, rng, say,
+                       max_rounds=10):
+    """Cutting-plane refinement of the worst case over the whole ±δ box.
+
+    The minimax NLP only sees its scenario corners; after each solve the worst corner of the
+    box for the current design is found on the linear model (Jacobian of the target vectors by
+    central differences of forward solves) and, if it is not a scenario yet, added and the NLP
+    solved again.  The design kept is the one with the smallest forward-solved objective at
+    its own worst corner (so a round never makes the result worse).
+    """
+    tol, dtol = eval_kw["tolerance"], eval_kw["direction_tolerance"]
+    delta_mm = delta / MM
+    obj, ok, why = current
+    best = None
+    for rnd in range(max_rounds + 1):
+        G = np.zeros((robot.n_modules, len(nlp_args[2])))
+        for gi, mods in enumerate(nlp_args[2]):
+            G[list(mods), gi] = 1.0
+        necks = G @ dg
+        fr = free_dict(free_list)
+        q0 = [r.shape for r in res]
+
+        def at(d, fr=fr, q0=q0):
+            return evaluate_design(_robot_at(robot, d), None, free_tensions=fr, q0=q0,
+                                   counter=counter, _prepared=nlp_args[0], **eval_kw)
+
+        v0, spans, J = _vector_jacobian(lambda d: at(d)[0], necks, res)
+        # the objective's weights and scales (keep-outs are constraints in every scenario)
+        weight = [t.weight for pc in nlp_args[0] for t in pc.case.targets]
+        scale = np.zeros(v0.size)
+        for (a, b_, e), w in zip(spans, weight):
+            if e.kind != "keepout":
+                scale[a:b_] = math.sqrt(w) / (tol if e.unit == "m" else dtol)
+        s, _ = _worst_corner(v0 * scale, J * scale[:, None] * delta, rng)
+        worst_res = at(necks + s * delta)
+        worst_obj = worst_res[1]
+        if best is None or worst_obj < best[0]:
+            best = (worst_obj, dg, free_list, res, obj, ok, why)
+        say(f"worst case round {rnd}: forward objective at the worst corner {worst_obj:.4g}, "
+            f"{len(scen)} scenarios")
+        if rnd == max_rounds or any(np.allclose(s * delta_mm, c) for c in scen):
+            break
+        scen.append(s * delta_mm)
+        set_nlp(_NLP(*nlp_args, scen, "worst", d0g / MM))
+        dg2, fr2, _, st2 = run_nlp(dg, free_list)
+        if not st2.get("success", False):
+            break
+        dg, free_list = dg2, fr2
+        res, obj, ok, why = evaluate(dg, free_list)
+        if not all(r.converged for r in res):
+            break
+    stats["robust_rounds"] = rnd
+    stats["robust_scenarios"] = len(scen)
+    stats["robust_worst_objective"] = best[0]
+    return best[1:]
 
 
 def _kmeans1d(x, k, iters=50):

@@ -1,6 +1,7 @@
 """Tests of design_necks: targets from known necks, the closed form, keep-outs, catalogs,
 unreachable targets, the tolerance report.  Small robots, no gravity (a standing stack of
 soft joints buckles), an explicit power law so the tests do not depend on the bundled FEA."""
+import itertools
 import math
 
 import numpy as np
@@ -194,3 +195,173 @@ def test_bad_arguments_name_the_key():
                                   targets=(PointTarget(2, [0, 0, 0.1]),))])
     with pytest.raises(ParameterError, match="T9"):
         design_necks(r, [LoadCase("c", tensions={"T9": 1.0}, targets=())])
+
+
+# ------------------------------------------------------------------ robustness (issue 5, item 4)
+# A 3-module planar robot, one tendon whose tension the optimiser chooses: many (necks, T)
+# pairs put the tip on the target, and they differ in how much a ±0.1 mm print error moves it
+# (k ∝ d^1.6, so a stiff neck changes k less, relatively, per 0.1 mm).  Necks are kept in
+# 3.1-6.9 mm so every perturbed design stays inside the law's range (no extrapolation in the
+# independent check).
+TOL_BOX = 0.1 * MM
+GL_NODES, GL_WEIGHTS = np.polynomial.legendre.leggauss(3)   # on [-1, 1], weights sum to 2
+
+
+@pytest.fixture(scope="module")
+def robust_designs():
+    true = make_robot([6.0, 5.0, 4.0], n_tendons=1)
+    s = solve_shape(true, tensions={"T1": 2.0})
+    case = LoadCase("reach", free_tensions={"T1": (0.5, 6.0)}, gravity=False,
+                    targets=(PointTarget(2, s.tip, name="tip"),))
+    start = true.with_necks(np.full(3, 5 * MM))
+    out = {}
+    for robust in (None, "expected", "worst"):
+        out[robust] = design_necks(start, [case], robust=robust, monte_carlo=16,
+                                   neck_range=(3.1 * MM, 6.9 * MM))
+    return case, out
+
+
+def tip_errors(design, case, offsets):
+    """Tip error (m) of the design with its necks moved by each row of ``offsets`` (m):
+    an independent forward solve of the perturbed robot at the design's own tension."""
+    tensions = design.free_tensions[case.name]
+    goal = case.targets[0].point
+    out = []
+    for o in np.atleast_2d(offsets):
+        shape = solve_shape(design.robot.with_necks(design.necks + o), tensions=tensions,
+                            gravity=False)
+        out.append(float(np.linalg.norm(shape.tip - goal)))
+    return np.array(out)
+
+
+def worst_case_error(design, case):
+    """Largest tip error over the 8 corners of the ±0.1 mm box (forward solves)."""
+    corners = np.array(list(itertools.product([-1.0, 1.0], repeat=3))) * TOL_BOX
+    return float(tip_errors(design, case, corners).max())
+
+
+def rms_error(design, case):
+    """√E[e²] for independent uniform neck errors in ±0.1 mm: tensor 3-point Gauss-Legendre
+    quadrature of forward solves (exact for a response polynomial of degree <= 5 per neck)."""
+    pts = np.array(list(itertools.product(GL_NODES, repeat=3))) * TOL_BOX
+    w = np.prod(np.array(list(itertools.product(GL_WEIGHTS, repeat=3))), axis=1) / 8
+    return float(math.sqrt(w @ tip_errors(design, case, pts) ** 2))
+
+
+def test_robust_worst_lowers_the_worst_case_error(robust_designs):
+    case, d = robust_designs
+    nominal, worst = d[None], d["worst"]
+    assert nominal.success and worst.success, (nominal.reason, worst.reason)
+    e_nom = tip_errors(nominal, case, np.zeros(3))[0]
+    e_rob = tip_errors(worst, case, np.zeros(3))[0]
+    assert e_nom < 0.01 * MM                   # the nominal design hits the target
+    assert e_rob <= 0.5 * MM                   # the robust one trades some of it ...
+    wc_nom, wc_rob = worst_case_error(nominal, case), worst_case_error(worst, case)
+    assert wc_rob < 0.9 * wc_nom               # ... for a smaller worst case (measured 0.74x)
+    # and it is the best of the three on its own criterion
+    assert wc_rob <= worst_case_error(d["expected"], case)
+    assert worst.stats["robust_scenarios"] >= 5 and "robust_rounds" in worst.stats
+
+
+def test_robust_expected_lowers_the_rms_error(robust_designs):
+    case, d = robust_designs
+    nominal, expected = d[None], d["expected"]
+    assert expected.success, expected.reason
+    rms_nom, rms_exp = rms_error(nominal, case), rms_error(expected, case)
+    assert rms_exp < 0.9 * rms_nom             # measured 0.83x
+    assert rms_exp <= rms_error(d["worst"], case)
+    assert tip_errors(expected, case, np.zeros(3))[0] <= 0.5 * MM
+
+
+@pytest.mark.parametrize("which", [None, "expected", "worst"])
+def test_tolerance_report_agrees_with_perturbed_forward_solves(robust_designs, which):
+    case, d = robust_designs
+    des = d[which]
+    rep = des.tolerance
+    e0 = tip_errors(des, case, np.zeros(3))[0]
+    assert rep.nominal[0] == pytest.approx(e0, abs=1e-9)
+    # sensitivity: own central differences (0.05 mm steps) of the tip vector, column norms
+    h = 0.05 * MM
+    cols = []
+    for i in range(3):
+        dp = np.zeros(3)
+        dp[i] = h
+        tips = []
+        for o in (dp, -dp):
+            tips.append(solve_shape(des.robot.with_necks(des.necks + o), gravity=False,
+                                    tensions=des.free_tensions[case.name]).tip)
+        cols.append(np.linalg.norm(tips[0] - tips[1]) / (2 * h))
+    np.testing.assert_allclose(rep.sensitivity[0], cols, rtol=0.02, atol=1e-6)
+    # the linearised worst case and RMS against forward solves over the box (the response is
+    # mildly nonlinear over ±0.1 mm: 5 %)
+    wc = worst_case_error(des, case)
+    assert rep.linear_worst[0] == pytest.approx(wc, rel=0.05)
+    assert rep.linear_rms[0] == pytest.approx(rms_error(des, case), rel=0.05)
+    assert rep.mc_max_error[0] <= wc * 1.02    # samples inside the box never beat its corners
+
+
+def test_orthogonal_corners_are_balanced():
+    from modten_design.design import _orthogonal_corners
+
+    for n, samples in ((3, 4), (10, 4), (5, 20)):
+        S = _orthogonal_corners(n, samples, np.random.default_rng(1))
+        m = len(S)
+        assert m >= max(samples, n + 1) and set(np.unique(S)) == {-1.0, 1.0}
+        np.testing.assert_allclose(S.sum(axis=0), 0.0, atol=1e-12)
+        np.testing.assert_allclose(S.T @ S, m * np.eye(n), atol=1e-12)
+
+
+def test_worst_corner_search_matches_enumeration():
+    from modten_design.design import _worst_corner
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        A, b = rng.normal(size=(3, 10)), rng.normal(size=3)
+        s_ex, v_ex = _worst_corner(b, A, rng)
+        s_fl, v_fl = _worst_corner(b, A, rng, exhaustive_n=0)
+        r = b + A @ s_ex
+        assert v_ex == pytest.approx(r @ r, rel=1e-12)
+        assert v_fl <= v_ex * (1 + 1e-12) and v_fl >= 0.98 * v_ex
+
+
+def objective_errors(design, case, offsets):
+    """√Σ‖e‖² over the case's point targets (m), per row of neck offsets (forward solves)."""
+    tensions = design.free_tensions[case.name]
+    out = []
+    for o in np.atleast_2d(offsets):
+        sh = solve_shape(design.robot.with_necks(design.necks + o), tensions=tensions,
+                         gravity=False)
+        out.append(math.sqrt(sum(float(np.sum((sh.tops[t.module] - t.point) ** 2))
+                                 for t in case.targets)))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_robust_options_deliver_on_five_modules_for_any_seed(seed):
+    # Regression: with 4 random corners (the first implementation) seed 0 gave robust designs
+    # worse than the nominal one (worst 2.62 vs 2.38 mm, RMS 0.86 vs 0.63 mm) that also
+    # missed the target nominally (0.7 mm); balanced corners and cutting planes fix it.
+    n = 5
+    true = make_robot([6.0, 5.5, 5.0, 4.5, 4.0], n_tendons=1)
+    s = solve_shape(true, tensions={"T1": 2.0})
+    case = LoadCase("reach", free_tensions={"T1": (0.5, 6.0)}, gravity=False,
+                    targets=(PointTarget(4, s.tip), PointTarget(2, s.tops[2])))
+    start = true.with_necks(np.full(n, 5 * MM))
+    kw = dict(seed=seed, neck_range=(3.1 * MM, 6.9 * MM), tolerance_report=False)
+    d = {r: design_necks(start, [case], robust=r, **kw) for r in (None, "expected", "worst")}
+    corners = np.array(list(itertools.product([-1.0, 1.0], repeat=n))) * TOL_BOX
+    x, w = np.polynomial.legendre.leggauss(2)            # exact to degree 3 per neck
+    pts = np.array(list(itertools.product(x, repeat=n))) * TOL_BOX
+    wts = np.prod(np.array(list(itertools.product(w, repeat=n))), axis=1) / 2 ** n
+
+    def worst(des):
+        return objective_errors(des, case, corners).max()
+
+    def rms(des):
+        return math.sqrt(wts @ objective_errors(des, case, pts) ** 2)
+
+    for r in ("expected", "worst"):
+        assert d[r].success, d[r].reason
+        assert objective_errors(d[r], case, np.zeros(n))[0] <= 0.5 * MM
+    assert worst(d["worst"]) < 0.9 * worst(d[None])       # measured 1.86 vs 2.38 mm
+    assert rms(d["expected"]) < 0.9 * rms(d[None])        # measured 0.52 vs 0.63 mm
