@@ -1337,9 +1337,12 @@ NB05 = [
             try:
                 s = solve_shape(robot, tensions=load_of(label))
             except ConvergenceError as exc:       # never returned as if converged
-                # the message says the residual reached; if that is small enough for the
-                # question at hand, ask for it explicitly (tol is in N·m and N)
-                print(f"{name} {label}: ConvergenceError: {exc}; retrying with tol=1e-8")
+                # here the soft joints fold to ~95°, where T1's inner holes meet (the span's
+                # length goes to 0) and the residual cannot drop below ~3e-10; the segment
+                # faces would collide long before (the model has no self-contact). A looser
+                # tol (N·m and N) shows that degenerate shape; it is not a physical answer.
+                print(f"{name} {label}: ConvergenceError: {exc}; retrying with tol=1e-8 "
+                      "(degenerate: holes meet)")
                 s = solve_shape(robot, tensions=load_of(label), tol=1e-8)
             shapes[name][label] = s
             print(f"{name} {label}: converged {s.converged}, stable {s.stable}, "
