@@ -1380,7 +1380,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         x, f, st = nlp.solve(x0, lbx, ubx, max_iter=max_iter)
         stats["iterations"] += int(st.get("iter_count", 0))
         stats["nlp_solves"] += 1
-        dg_new = x[:nlp.ng] * MM
+        dg_new = np.clip(x[:nlp.ng] * MM, lo, hi)   # IPOPT relaxes bounds by ~1e-8
         fr = [x[sl] for sl in nlp.free_slices]
         return dg_new, fr, f, st
 
@@ -1445,6 +1445,26 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         sub.stats["method"] = f"continuous, {max_types} types by clustering"
         return sub
 
+    def evaluate_search(dg_, fr, q0=None):
+        # the objective the catalog search compares designs by: with ``robust`` the same
+        # weighted mean (expected) or maximum (worst) over the NLP's scenario corners, each a
+        # forward solve, so rounding does not throw the robustness away
+        res_, obj_, ok_, why_ = evaluate(dg_, fr, q0)
+        if not robust or not all(r.converged for r in res_):
+            return res_, obj_, ok_, why_
+        d = nlp.G @ dg_
+        vals = [obj_]
+        for off in scen[1:]:
+            vals.append(evaluate_design(
+                _robot_at(robot, d + off * MM), None, tolerance=tolerance,
+                direction_tolerance=direction_tolerance, free_tensions=free_dict(fr),
+                bend_limit=bend_limit, tension_limit=tension_limit,
+                q0=[r.shape for r in res_], counter=counter, _prepared=pcs)[1])
+        if robust == "worst":
+            return res_, max(vals), ok_, why_
+        w = weights if weights is not None else np.full(len(vals), 1.0 / len(vals))
+        return res_, float(np.dot(w, vals)), ok_, why_
+
     choice = None
     if catalog is not None:
         comparison = {}
@@ -1458,7 +1478,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
             if any(pc.free for pc in pcs):
                 def refine(dgc):
                     return run_nlp(dgc, free_list, fix=dgc)[1]
-            cand = _local_search(nlp, groups, catalog, max_types, dg, free_list, res, evaluate,
+            cand = _local_search(nlp, groups, catalog, max_types, dg, free_list, res,
+                                 evaluate_search,
                                  say, tolerance, direction_tolerance, refine)
             dl, fl, ol = cand
             comparison["local"] = {"objective": ol, "time_s": time.perf_counter() - t0,
@@ -1475,7 +1496,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
             c0 = counter[0]
             db = _bonmin(nlp, groups, catalog, max_types, dg, free_list, warm_shapes)
             if db is not None:
-                rb = evaluate(db, free_list)
+                rb = evaluate_search(db, free_list)
                 comparison["bonmin"] = {"objective": rb[1], "time_s": time.perf_counter() - t0,
                                         "statics_solves": counter[0] - c0,
                                         "necks_mm": (nlp.G @ db / MM).tolist()}

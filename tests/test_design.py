@@ -365,3 +365,24 @@ def test_robust_options_deliver_on_five_modules_for_any_seed(seed):
         assert objective_errors(d[r], case, np.zeros(n))[0] <= 0.5 * MM
     assert worst(d["worst"]) < 0.9 * worst(d[None])       # measured 1.86 vs 2.38 mm
     assert rms(d["expected"]) < 0.9 * rms(d[None])        # measured 0.52 vs 0.63 mm
+
+
+def test_robust_worst_survives_the_catalog_rounding():
+    # the catalog search compares candidates by the robust objective (forward solves at the
+    # NLP's corners), not the nominal one
+    n = 5
+    true = make_robot([6.0, 5.5, 5.0, 4.5, 4.0], n_tendons=1)
+    s = solve_shape(true, tensions={"T1": 2.0})
+    case = LoadCase("reach", free_tensions={"T1": (0.5, 6.0)}, gravity=False,
+                    targets=(PointTarget(4, s.tip), PointTarget(2, s.tops[2])))
+    start = true.with_necks(np.full(n, 5 * MM))
+    catalog = np.arange(3.5, 6.51, 0.5) * MM
+    kw = dict(catalog=catalog, discrete="local", tolerance_report=False)
+    nominal = design_necks(start, [case], **kw)
+    worst = design_necks(start, [case], robust="worst", **kw)
+    assert all(np.any(np.isclose(v, catalog, rtol=0, atol=1e-12)) for v in worst.necks)
+    assert worst.success, worst.reason
+    corners = np.array(list(itertools.product([-1.0, 1.0], repeat=n))) * TOL_BOX
+    wc_nom = objective_errors(nominal, case, corners).max()
+    wc_rob = objective_errors(worst, case, corners).max()
+    assert wc_rob < 0.92 * wc_nom                         # measured 2.06 vs 2.41 mm
