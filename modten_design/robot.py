@@ -22,14 +22,13 @@ Examples
 """
 from __future__ import annotations
 
-import difflib
 import math
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from ._toml import check_keys, load_toml, number, numbers
 from .errors import ParameterError
 from .units import DEG, G, MM, NMM_PER_DEG
 
@@ -480,37 +479,15 @@ _STIFFNESS_KEYS = {"law_file", "fea_data", "kind"}
 
 
 def _check_keys(table: dict, allowed, where: str, source: str):
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ParameterError(f"{source}: unknown key {key!r} in {where}{hint}; allowed: "
-                                 f"{', '.join(sorted(allowed))}")
+    check_keys(table, allowed, where, source)
 
 
 def _num(table, key, where, source, *, positive=False, nonneg=False):
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{source}: {key} in {where} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParameterError(f"{source}: {key} in {where} must be finite, got {value!r}")
-    if positive and not v > 0:
-        raise ParameterError(f"{source}: {key} in {where} must be > 0, got {value!r}")
-    if nonneg and v < 0:
-        raise ParameterError(f"{source}: {key} in {where} must be >= 0, got {value!r}")
-    return v
+    return number(table[key], key, where, source, positive=positive, nonneg=nonneg)
 
 
 def _nums(table, key, where, source, n=3):
-    value = table[key]
-    if not isinstance(value, (list, tuple)) or len(value) != n or any(
-            isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-        raise ParameterError(f"{source}: {key} in {where} must be a list of {n} numbers, got "
-                             f"{value!r}")
-    if not all(math.isfinite(float(v)) for v in value):
-        raise ParameterError(f"{source}: {key} in {where} must be finite, got {value!r}")
-    return [float(v) for v in value]
+    return numbers(table[key], key, where, source, n)
 
 
 def _table(d, key, source, kind=dict):
@@ -702,24 +679,12 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
         raise ParameterError(f"{source}: {exc}") from None
 
 
-def _toml_load(path: Path) -> dict:
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
-
-
 def load_robot(path) -> Robot:
     """Read a robot TOML file (units in the key names; see ``examples/modten10.toml``)."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"robot file {str(path)!r} does not exist")
-    return robot_from_dict(_toml_load(path), source=str(path), base_dir=path.parent)
+    return robot_from_dict(load_toml(path), source=str(path), base_dir=path.parent)
 
 
 def _fmt(x) -> str:

@@ -52,13 +52,13 @@ Every error names the file, the table and the key.
 """
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ._toml import check_keys, load_toml, number, numbers
 from .errors import ParameterError
 from .units import DEG, MM
 
@@ -114,33 +114,15 @@ class Task:
     description: str = ""
 
 
-def _check(table, allowed, where, source):
-    if not isinstance(table, dict):
-        raise ParameterError(f"{source}: {where} must be a table")
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ParameterError(f"{source}: unknown key {key!r} in {where}{hint}; allowed: "
-                                 f"{', '.join(sorted(allowed))}")
+_check = check_keys
 
 
 def _num(v, key, where, source, *, positive=False, nonneg=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise ParameterError(f"{source}: {key} in {where} must be a finite number, got {v!r}")
-    v = float(v)
-    if positive and not v > 0:
-        raise ParameterError(f"{source}: {key} in {where} must be > 0, got {v!r}")
-    if nonneg and v < 0:
-        raise ParameterError(f"{source}: {key} in {where} must be >= 0, got {v!r}")
-    return v
+    return number(v, key, where, source, positive=positive, nonneg=nonneg)
 
 
 def _vec(v, key, where, source, n=3):
-    if not isinstance(v, (list, tuple)) or len(v) != n:
-        raise ParameterError(f"{source}: {key} in {where} must be a list of {n} numbers, got "
-                             f"{v!r}")
-    return np.array([_num(x, key, where, source) for x in v])
+    return np.array(numbers(v, key, where, source, n))
 
 
 def _int(v, key, where, source, lo=None):
@@ -457,19 +439,10 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
 
 def load_task(path) -> Task:
     """Read a task TOML file (see the module docstring)."""
-    try:
-        import tomllib
-    except ImportError:  # pragma: no cover - Python 3.10
-        import tomli as tomllib
-
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"task file {str(path)!r} does not exist")
-    try:
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    d = load_toml(path)
     return task_from_dict(d, source=str(path), base_dir=path.parent)
 
 
