@@ -67,7 +67,7 @@ def run_demo(outdir="modten_demo", *, force: bool = False, progress=print) -> De
     from .cli._common import atomic_write
     from .plotting.shape import plot_shape
     from .plotting.stiffness import plot_stiffness_law
-    from .robot import load_robot, save_robot
+    from .robot import load_robot
     from .statics import solve_shape
     from .stiffness import compare_laws, fit_joint_stiffness
     from .units import MM, NMM_PER_DEG

@@ -1,7 +1,6 @@
 """The README's main job: `modten demo` on the bundled data."""
 import json
 
-import pytest
 
 from modten_design.cli import main
 

@@ -1,6 +1,5 @@
 """Tests of the TOML task files and the ``modten design`` CLI."""
 import json
-import math
 from pathlib import Path
 
 import numpy as np

@@ -8,7 +8,6 @@ a part was written but fails it (the report says why), 2 on an error (nothing wr
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path

@@ -1,7 +1,6 @@
 """``modten stiffness``: fit M = kθ per neck and a law k(d); find the neck for a stiffness."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..errors import DataError, ParameterError
