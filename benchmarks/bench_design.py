@@ -1,10 +1,12 @@
 """Benchmark of design_necks: 10 modules, 3 load cases (targets from a forward solve of known
 necks), continuous necks and a 9-entry catalog with at most 3 types (local search, bonmin,
-both).  Prints a table and writes benchmarks/results/design.json.
+both), and the two robust options (continuous, with their errors under ±0.1 mm measured by
+independent forward solves).  Prints a table and writes benchmarks/results/design.json.
 
 Run: python benchmarks/bench_design.py
 Goals (issue 5): continuous <= 2 s; catalog, at most 3 types, <= 10 s.
 """
+import itertools
 import json
 import math
 import time
@@ -38,16 +40,42 @@ def cases_for(true):
     return out
 
 
-def run(label, true, **kw):
+def under_tolerance(d, cases, delta=0.1 * MM, mc=256, seed=7):
+    """Independent forward solves of the design with its necks moved within ±0.1 mm: the
+    combined error √Σ‖e‖² over all cases' point targets (what the robust options minimise,
+    up to the 0.5 mm scale), its maximum over all 2^n corners and its RMS over ``mc``
+    uniform samples, mm."""
+    n = len(d.necks)
+    corners = np.array(list(itertools.product([-1.0, 1.0], repeat=n))) * delta
+    samples = np.random.default_rng(seed).uniform(-delta, delta, (mc, n))
+
+    def err(off):
+        r = d.robot.with_stiffnesses(LAW.stiffness(d.necks + off, extrapolate=True))
+        tot = 0.0
+        for c in cases:
+            sh = solve_shape(r, tensions=c.tensions, gravity=False)
+            tot += sum(float(np.sum((sh.tops[t.module] - t.point) ** 2)) for t in c.targets)
+        return math.sqrt(tot)
+
+    worst = max(err(o) for o in corners)
+    rms = math.sqrt(np.mean([err(o) ** 2 for o in samples]))
+    return {"nominal_combined_mm": err(np.zeros(n)) / MM, "worst_corner_mm": worst / MM,
+            "rms_uniform_mm": rms / MM}
+
+
+def run(label, true, measure=False, **kw):
     start = robot(np.full(10, 5.0))
     cases = cases_for(true)
     t0 = time.perf_counter()
     d = design_necks(start, cases, tolerance_report=False, **kw)
     dt = time.perf_counter() - t0
-    return {"run": label, "time_s": dt, "success": d.success,
+    extra = under_tolerance(d, cases) if measure else {}
+    return {**extra, "run": label, "time_s": dt, "success": d.success,
             "max_error_mm": max(c.max_error_mm for c in d.cases),
             "iterations": d.stats["iterations"], "statics_solves": d.stats["statics_solves"],
-            "necks_mm": d.necks_mm.round(3).tolist(), "method": d.stats["method"]}
+            "necks_mm": d.necks_mm.round(3).tolist(), "method": d.stats["method"],
+            "robust_scenarios": d.stats.get("robust_scenarios"),
+            "robust_rounds": d.stats.get("robust_rounds")}
 
 
 def main():
@@ -55,16 +83,27 @@ def main():
     three = robot([7, 7, 7, 5, 5, 5, 3.5, 3.5, 3.5, 3.5])
     cat = np.arange(3.0, 7.01, 0.5) * MM
     rows = [run("continuous (warm-up: builds the casadi functions)", cont),
-            run("continuous", cont),
+            run("continuous", cont, measure=True),
             run("catalog 9, <=3 types, local", three, catalog=cat, max_types=3,
                 discrete="local"),
             run("catalog 9, <=3 types, bonmin", three, catalog=cat, max_types=3,
                 discrete="bonmin"),
-            run("catalog 9, <=3 types, auto (default)", three, catalog=cat, max_types=3)]
+            run("catalog 9, <=3 types, auto (default)", three, catalog=cat, max_types=3),
+            run("continuous, robust='expected' (16 corners)", cont, measure=True,
+                robust="expected"),
+            run("continuous, robust='worst' (cutting planes)", cont, measure=True,
+                robust="worst")]
     print(f"{'run':52s} {'time_s':>7s} {'ok':>3s} {'err_mm':>8s} {'iters':>6s} {'solves':>7s}")
     for r in rows:
         print(f"{r['run']:52s} {r['time_s']:7.2f} {'y' if r['success'] else 'n':>3s} "
               f"{r['max_error_mm']:8.3f} {r['iterations']:6d} {r['statics_solves']:7d}")
+    print("\nunder ±0.1 mm on every neck (independent forward solves; combined error "
+          "√Σ‖e‖² over the 3 cases' targets, mm)")
+    print(f"{'run':52s} {'nominal':>8s} {'worst':>8s} {'rms':>8s}")
+    for r in rows:
+        if "worst_corner_mm" in r:
+            print(f"{r['run']:52s} {r['nominal_combined_mm']:8.3f} {r['worst_corner_mm']:8.3f} "
+                  f"{r['rms_uniform_mm']:8.3f}")
     out = Path(__file__).parent / "results" / "design.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"goals": {"continuous_s": 2.0, "catalog_s": 10.0},

@@ -1247,8 +1247,21 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     monte_carlo : int
         Forward-solved Monte Carlo samples in the tolerance report (0: linearised only).
     robust : None, "expected" or "worst"
-        Minimise the mean (expected) or the largest (worst-case) objective over the nominal
-        necks and ``robust_samples`` seeded corners of the ±δ box.
+        Minimise the expected or the worst-case objective under independent neck errors in
+        ±δ (``print_tolerance``) instead of the nominal one; every scenario is a copy of every
+        load case in the NLP (its equilibrium, bend/tension limits and keep-outs included).
+        "expected": the nominal necks (weight 2/3) and a balanced set of corners of the box
+        (rows of a Hadamard design, at least ``robust_samples`` and at least n + 1, seeded;
+        weight 1/3 spread evenly): for a response linear in the necks this equals the
+        expectation under uniform errors exactly.  "worst": the largest objective over the
+        nominal necks and those corners, then cutting planes: the worst corner of the whole box
+        for the current design (linear model from forward-solve differences; exhaustive up to
+        14 necks) is added and the NLP re-solved until it is already a scenario (at most 10
+        rounds; ``stats['robust_rounds']``, ``stats['robust_scenarios']``).  With a catalog
+        the local search compares candidates by the same robust objective (forward solves at
+        the scenario corners).  Robustness costs nominal accuracy: the nominal error may grow
+        (and ``success`` may become False when it exceeds ``tolerance``); it helps most when
+        the task leaves freedom (free tensions, more necks than target coordinates).
     discrete : "auto", "local", "bonmin" or "both"
         Method for catalogs: rounding + local search with forward solves, bonmin, or both
         (the better design is kept; both are reported in ``stats['comparison']``); "auto":
