@@ -14,6 +14,10 @@ active constraints (taut displacement-controlled tendons, touching contacts).  W
 there is no potential: the symmetric part of the Jacobian is tested instead, and
 ``Shape.stability_note`` says so.
 
+Self-contact is detected, not modelled: after a solve, overlapping capsules of non-adjacent
+segments and joints folded until their face discs meet (about 2 atan((h/2)/R) in the pivot
+model) go to ``Shape.self_contacts`` and one warning; the equilibrium itself ignores them.
+
 Examples
 --------
 >>> from modten_design.robot import JointSpec, SegmentSpec, Module, Tendon, Robot
@@ -34,7 +38,7 @@ import numpy as np
 from .errors import ConvergenceError, ParameterError
 from .units import DEG, MM
 
-__all__ = ["Shape", "Contact", "solve_shape", "planar_axis"]
+__all__ = ["Shape", "Contact", "SelfContact", "solve_shape", "planar_axis"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,28 @@ class Contact:
         return {"obstacle": self.obstacle, "module": self.module + 1,
                 "point_mm": (self.point / MM).tolist(), "force_n": self.force.tolist(),
                 "magnitude_n": self.magnitude}
+
+
+@dataclass(frozen=True)
+class SelfContact:
+    """A self-contact found in a solved shape (detected only: the statics has no contact
+    force between the robot's own parts, so such a shape is not physical).
+
+    kind : str
+        ``"capsules"``: the capsules of two non-adjacent segments ``first`` < ``second``
+        (0-based) overlap; ``"faces"``: joint ``second`` (0-based) is folded so far that the
+        discs of the faces bounding it intersect, segment ``first`` = ``second - 1`` below it
+        (−1: the base's top face, taken with the radius of segment 0).
+    first, second : int
+    depth : float
+        Overlap, m: for capsules r_i + r_j − the distance of their axes; for faces the
+        smaller of the depths each face's rim passes beyond the other face's plane.
+    """
+
+    kind: str
+    first: int
+    second: int
+    depth: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +134,9 @@ class Shape:
     axis : ndarray (3,) or None
         Bending axis of a planar solve.
     warnings : tuple of str
+    self_contacts : tuple of SelfContact
+        Segment-to-segment overlaps the model does not resist (detected after the solve, each
+        also in ``warnings``); empty when there is none.
     """
 
     theta: np.ndarray
@@ -133,6 +162,7 @@ class Shape:
     warnings: tuple = ()
     key: tuple = field(default=(), repr=False)
     axis: np.ndarray = field(default=None, repr=False)
+    self_contacts: tuple = ()
 
     @property
     def n_modules(self) -> int:
@@ -782,13 +812,156 @@ def _make_shape(robot, model, sysd, system, fwd_call, z, p, res, its, mask, acti
             warns.append("the equilibrium is unstable (snap-through or buckling possible)")
     if nc and np.any(gaps_now < -1e-8):
         warns.append(f"penetration of {-gaps_now.min() / MM:.3g} mm remains")
+    selfc = _self_contacts(robot, frames, tops, lam)
+    if selfc:
+        warns.append(_self_contact_warning(selfc))
     return Shape(theta=theta, lam=lam, twist=twist, pivots=pivots, tip=tip, frames=frames,
                  tops=tops, tensions=tensions, slacks=slacks,
                  tendon_lengths={nm: float(ell[j]) for j, nm in enumerate(names)},
                  contacts=contacts, converged=True, stable=stable, stability_note=note,
                  hessian=Hs, residual=float(res), iterations=int(its),
                  planar=is_planar, q=q.copy(), state=z.copy(), warnings=tuple(warns), key=key,
-                 axis=None if not is_planar else p[model.layout["planar_axis"]].copy())
+                 axis=None if not is_planar else p[model.layout["planar_axis"]].copy(),
+                 self_contacts=selfc)
+
+
+# ======================================================================= self-contact check
+def _self_contact_data(robot) -> dict:
+    """Per-robot constants of :func:`_self_contacts` (kept in the robot's cache)."""
+    data = robot._cache.get("self_contact")
+    if data is None:
+        n = robot.n_modules
+        h = np.array([m.joint.length for m in robot.modules])
+        ell = np.array([m.segment.length for m in robot.modules])
+        r = np.array([m.segment.radius for m in robot.modules])
+        r_below = np.concatenate([r[:1], r[:-1]])        # the base's face: segment 0's radius
+        # faces of joint k cannot meet below the touching bend of two discs of the larger
+        # radius (the smaller discs lie inside them): 2 atan((h/2)/R_max), exact for equal
+        # radii in the pivot model (faces h/2 from the pivot on each axis)
+        face_gate = 2.0 * np.arctan(0.5 * h / np.maximum(r, r_below)) - 1e-9
+        # capsules: only segments two or more apart; a sufficient no-contact test for all of
+        # them at once: the path from segment i's top face to segment j's lower face (joints
+        # i+1..j, segments i+1..j-1) keeps within Φ = Σλ of segment i's axis, so the axes are
+        # at least cos Φ · path apart; its shortest is for j = i + 2
+        path_min = (h[1:-1] + ell[1:-1] + h[2:]).min() if n > 2 else math.inf
+        rsum_max = 2.0 * r.max()
+        # bounding spheres of the axes: centre mid-segment, the squared reach at which two
+        # capsules might touch; -1 on pairs not checked (same, adjacent, below the diagonal)
+        reach = 0.5 * ell + r
+        sphere2 = (reach[:, None] + reach[None, :]) ** 2
+        sphere2[np.tril_indices(n, 1)] = -1.0
+        data = robot._cache["self_contact"] = dict(
+            r=r, r_below=r_below, face_gate=face_gate, path_min=float(path_min),
+            rsum_max=float(rsum_max), sphere2=sphere2)
+    return data
+
+
+def _self_contacts(robot, frames, tops, lam) -> tuple:
+    """Self-contacts of a shape: overlapping capsules of non-adjacent segments (axis from the
+    lower to the top face, radius ``segment.radius``) and joints whose bounding face discs
+    intersect.  Cheap gates skip the geometry for shapes that cannot touch (a few µs).
+
+    frames (n, 4, 4), tops (n, 3) m, lam (n,) rad -> tuple of :class:`SelfContact`.
+    """
+    d = _self_contact_data(robot)
+    found = []
+    # (b) faces bounding a joint
+    cand = np.nonzero(lam > d["face_gate"])[0]
+    if cand.size:
+        lower = frames[:, :3, 3]
+        axes = frames[:, :3, 2]
+        a = np.where(cand[:, None] > 0, tops[cand - 1], 0.0)            # lower face centre
+        na = np.where(cand[:, None] > 0, axes[cand - 1], [0.0, 0.0, 1.0])   # into the joint
+        b = lower[cand]
+        nb = -axes[cand]                                                 # into the joint
+        depth = _disc_overlap(a, na, d["r_below"][cand], b, nb, d["r"][cand])
+        for k, dep in zip(cand, depth):
+            if dep > 0:
+                found.append(SelfContact("faces", int(k) - 1, int(k), float(dep)))
+    # (a) capsules of non-adjacent segments
+    total = float(lam.sum())
+    if total >= 0.5 * math.pi or math.cos(total) * d["path_min"] <= d["rsum_max"]:
+        lower = frames[:, :3, 3]
+        mid = 0.5 * (lower + tops)
+        diff = mid[:, None, :] - mid[None, :, :]
+        I, J = np.nonzero((diff * diff).sum(axis=2) < d["sphere2"])
+        if I.size:
+            depth = d["r"][I] + d["r"][J] - _segment_distance(lower[I], tops[I], lower[J],
+                                                               tops[J])
+            for i, j, dep in zip(I, J, depth):
+                if dep > 0:
+                    found.append(SelfContact("capsules", int(i), int(j), float(dep)))
+    return tuple(found)
+
+
+def _self_contact_warning(contacts) -> str:
+    parts = []
+    for c in contacts:
+        if c.kind == "faces":
+            below = "the base" if c.first < 0 else f"segment {c.first + 1}"
+            parts.append(f"joint {c.second + 1} folded until its faces meet ({below} and "
+                         f"segment {c.second + 1}, {c.depth / MM:.2f} mm)")
+        else:
+            parts.append(f"segments {c.first + 1} and {c.second + 1} overlap by "
+                         f"{c.depth / MM:.2f} mm")
+    return ("self-contact, not modelled (the shape passes through itself and is not "
+            "physical): " + "; ".join(parts))
+
+
+_CYC1, _CYC2 = [1, 2, 0], [2, 0, 1]
+
+
+def _dot(x, y):
+    """Row-wise dot products of ``(m, 3)`` arrays (faster than einsum or np.cross at m ~ 10)."""
+    return (x * y).sum(axis=1)
+
+
+def _clip01(x):
+    return np.minimum(np.maximum(x, 0.0), 1.0)
+
+
+def _segment_distance(p1, q1, p2, q2) -> np.ndarray:
+    """Distances between segments p1–q1 and p2–q2, ``(m, 3)`` each -> ``(m,)`` m (closest
+    points by clamping the parameters; segments of positive length)."""
+    d1, d2, w = q1 - p1, q2 - p2, p1 - p2
+    a = _dot(d1, d1)
+    e = _dot(d2, d2)
+    b = _dot(d1, d2)
+    c = _dot(d1, w)
+    f = _dot(d2, w)
+    den = a * e - b * b
+    s = np.where(den > 1e-12 * a * e, _clip01((b * f - c * e) / np.where(den > 0, den, 1.0)),
+                 0.0)
+    t = (b * s + f) / e
+    s = np.where(t < 0, _clip01(-c / a), np.where(t > 1, _clip01((b - c) / a), s))
+    t = _clip01(t)
+    gap = w + s[:, None] * d1 - t[:, None] * d2
+    return np.sqrt(_dot(gap, gap))
+
+
+def _disc_overlap(a, na, ra, b, nb, rb) -> np.ndarray:
+    """Overlap of disc pairs (centres ``(m, 3)`` m, unit normals ``(m, 3)`` pointing toward
+    each other, radii ``(m,)`` m): 0 where the discs do not intersect, else the smaller of the
+    depths each disc's rim passes beyond the other disc's plane, m ``(m,)``.
+
+    Two discs in non-parallel planes intersect iff both reach the planes' common line L and
+    their chords on it overlap; a centre's distance to L in its own plane is its height over
+    the other plane divided by the sine of the angle between the planes."""
+    u = na[:, _CYC1] * nb[:, _CYC2] - na[:, _CYC2] * nb[:, _CYC1]      # na × nb, along L
+    sin = np.sqrt(_dot(u, u))
+    ok = sin > 1e-12
+    inv = 1.0 / np.where(ok, sin, 1.0)
+    ab = b - a
+    gb = _dot(ab, na)                   # height of b over a's plane
+    ga = -_dot(ab, nb)                  # height of a over b's plane
+    rsa, rsb = ra * sin, rb * sin
+    # each chord: centre (projection on L) ± half-length
+    ta, tb = _dot(a, u) * inv, _dot(b, u) * inv
+    sa = np.sqrt(np.maximum(rsa * rsa - ga * ga, 0.0)) * inv
+    sb = np.sqrt(np.maximum(rsb * rsb - gb * gb, 0.0)) * inv
+    meet = ok & (np.abs(ga) < rsa) & (np.abs(gb) < rsb) & (np.abs(ta - tb) < sa + sb)
+    # lowest rim points over the other plane: gb − rb sin, ga − ra sin (negative: beyond)
+    return np.where(meet, np.minimum(rsb - gb, rsa - ga), 0.0)
 
 
 def _twist_angles(rel: np.ndarray) -> np.ndarray:

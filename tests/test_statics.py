@@ -429,3 +429,128 @@ def test_warm_start_across_parametrisations():
         assert warm.iterations < cold.iterations
         back = solve_shape(robot, tensions={"T1": 8.0}, q0=warm)
         assert back.planar and back.iterations <= 3
+
+
+# --------------------------------------------------------------------------- self-contact
+def _rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _rot_y(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def _pivot_chain(robot, lam, theta=None, twist=None):
+    """Frames and top faces of the pivot model built by hand (independent of model.py):
+    joint i turns the axis by λ_i toward azimuth θ_i (Rz(θ) Ry(λ) Rz(−θ)) then twists by ψ_i;
+    pivot h/2 above the previous top face, lower face h/2 beyond it, top face l further."""
+    n = robot.n_modules
+    theta = np.zeros(n) if theta is None else theta
+    twist = np.zeros(n) if twist is None else twist
+    R, top = np.eye(3), np.zeros(3)
+    frames, tops = np.zeros((n, 4, 4)), np.zeros((n, 3))
+    for i, m in enumerate(robot.modules):
+        h, ell = m.joint.length, m.segment.length
+        pivot = top + R[:, 2] * h / 2
+        R = R @ _rot_z(theta[i]) @ _rot_y(lam[i]) @ _rot_z(-theta[i]) @ _rot_z(twist[i])
+        low = pivot + R[:, 2] * h / 2
+        top = low + R[:, 2] * ell
+        frames[i, :3, :3], frames[i, :3, 3], frames[i, 3, 3] = R, low, 1.0
+        tops[i] = top
+    return frames, tops, np.asarray(lam, float)
+
+
+def _face_depth(h, r, lam):
+    """Analytic overlap of the two face discs (radius r, h/2 from the pivot) of a joint bent
+    by λ: height of the inner rim over the other face, cos(λ/2)(h cos(λ/2) − 2 r sin(λ/2))."""
+    return -math.cos(lam / 2) * (h * math.cos(lam / 2) - 2 * r * math.sin(lam / 2))
+
+
+def test_self_contact_folded_example_warns_without_changing_the_solve():
+    from modten_design.robot import load_robot
+    robot = load_robot("examples/modten10.toml")
+    s = solve_shape(robot, tensions={"T1": 3.0})
+    assert s.converged and s.stable          # unchanged: detection only, not a contact model
+    assert any("bend limit" in w for w in s.warnings)
+    warn = [w for w in s.warnings if w.startswith("self-contact")]
+    assert len(warn) == 1 and "joint 10 folded until its faces meet" in warn[0]
+    faces = [c for c in s.self_contacts if c.kind == "faces"]
+    assert [c.second for c in faces] == [6, 7, 8, 9]          # the 3.5 mm section, ~90°
+    for c in faces:
+        np.testing.assert_allclose(c.depth, _face_depth(H, RSEG, s.lam[c.second]), rtol=1e-9)
+        assert f"{c.depth / 1e-3:.2f} mm" in warn[0]
+    caps = [c for c in s.self_contacts if c.kind == "capsules"]
+    assert caps and all(c.second - c.first >= 2 and 0 < c.depth <= 2 * RSEG + 1e-12
+                        for c in caps)
+    assert "self-contact" in " ".join(s.to_dict()["warnings"])
+    # well inside: T1 = 1 N curls the tip section by ~25° per joint, no contact
+    s1 = solve_shape(robot, tensions={"T1": 1.0})
+    assert s1.lam.sum() > math.pi / 2         # past the cheap straight-ish gate
+    assert s1.self_contacts == () and not any("self-contact" in w for w in s1.warnings)
+
+
+@pytest.mark.parametrize("theta_deg, twist_deg", [(0.0, 0.0), (37.0, 25.0)])
+def test_self_contact_faces_at_the_analytic_angle(theta_deg, twist_deg):
+    # two joints; the second folded just past / just short of 2 atan((h/2)/R), where the
+    # face discs of a joint in the pivot model touch at their rims
+    from modten_design.statics import _self_contacts
+    robot = make_robot(2)
+    crit = 2 * math.atan(H / 2 / RSEG)
+    th, tw = np.radians([theta_deg] * 2), np.radians([twist_deg] * 2)
+    for d, touching in ((1e-3, True), (-1e-3, False)):
+        lam = np.array([0.3, crit + d])
+        found = _self_contacts(robot, *_pivot_chain(robot, lam, th, tw))
+        if touching:
+            assert [(c.kind, c.first, c.second) for c in found] == [("faces", 0, 1)]
+            np.testing.assert_allclose(found[0].depth, _face_depth(H, RSEG, lam[1]),
+                                       rtol=1e-9)
+        else:
+            assert found == ()
+    # the base's face: joint 1 folded past it too
+    found = _self_contacts(robot, *_pivot_chain(robot, np.array([crit + 1e-3, 0.0])))
+    assert [(c.kind, c.first, c.second) for c in found] == [("faces", -1, 0)]
+
+
+def test_self_contact_faces_through_solve_shape():
+    # a two-module robot loaded until its larger bend is 0.5° past / short of the angle
+    robot = make_robot(2, k=0.1, angles=(0,))
+    crit = 2 * math.atan(H / 2 / RSEG)
+
+    def bend(t):
+        return solve_shape(robot, tensions={"T1": t}).lam.max()
+
+    for d, touching in ((math.radians(0.5), True), (-math.radians(0.5), False)):
+        t = brentq(lambda t: bend(t) - (crit + d), 0.1, 10.0, xtol=1e-10)
+        s = solve_shape(robot, tensions={"T1": t})
+        assert s.converged
+        assert bool(s.self_contacts) == touching
+        assert any("faces meet" in w for w in s.warnings) == touching
+
+
+def test_self_contact_capsules_against_sampling():
+    # a curled ring of 9 modules at 50° each (below the face angle): segments come round to
+    # meet non-adjacent ones; depths against brute-force sampled axis distances
+    from modten_design.statics import _self_contacts
+    robot = make_robot(9)
+    for per_joint in (50.0, 40.0, 25.0):
+        frames, tops, lam = _pivot_chain(robot, np.radians([per_joint] * 9),
+                                         np.radians(np.arange(9) * 3.0))
+        found = {(c.first, c.second): c.depth for c in _self_contacts(robot, frames, tops, lam)
+                 if c.kind == "capsules"}
+        u = np.linspace(0, 1, 401)[:, None]
+        pts = frames[:, None, :3, 3] + u[None] * (tops - frames[:, :3, 3])[:, None]
+        brute = {}
+        for i in range(9):
+            for j in range(i + 2, 9):
+                dist = np.sqrt(((pts[i][:, None] - pts[j][None]) ** 2).sum(-1)).min()
+                if 2 * RSEG - dist > 1e-4:
+                    brute[(i, j)] = 2 * RSEG - dist
+        assert set(brute) <= set(found)
+        for key, dep in found.items():
+            np.testing.assert_allclose(dep, brute.get(key, 0.0), atol=1e-4)
+        if per_joint == 50.0:
+            assert brute                   # the case does test overlaps
+        if per_joint == 25.0:
+            assert not found
