@@ -72,3 +72,13 @@ def test_bad_input_is_one_line_and_exit_2(path, tmp_path):
     assert len(err.splitlines()) == 1, err
     # nothing but our own input file was left in the temporary folder
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_fea_sweep_with_progress_bars(tmp_path):
+    """The default (progress bars on stderr) path runs on a plain install."""
+    out = tmp_path / "fea"
+    proc = subprocess.run([sys.executable, "-m", "modten_design.cli", "fea", "sweep", "--necks",
+                           "4", "--quality", "coarse", "--max-angle-deg", "3", "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "neck" in proc.stderr and (out / "neck_4.0mm.csv").is_file()
