@@ -21,9 +21,11 @@ def tables(tmp_path):
 def test_fit_json_schema(tables, capsys):
     assert main(["stiffness", "fit", str(tables), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) >= {"joints", "law"}
+    assert set(out) == {"joints", "law"}
     j = out["joints"][0]
-    assert set(j) >= {"neck_mm", "k_nmm_per_deg", "k_nm_per_rad", "r2", "points"}
+    assert set(j) == {"neck_mm", "k_nmm_per_deg", "k_nm_per_rad", "r2", "points"}
+    assert out["law"]["fits"][0]["nonlinearity"] == pytest.approx(0.0, abs=1e-9)
+    assert {c["kind"] for c in out["law"]["comparison"]} == {"quadratic", "power", "series"}
     assert j["neck_mm"] == 3.0 and j["points"] == 11
     assert j["k_nm_per_rad"] == pytest.approx(j["k_nmm_per_deg"] * 1e-3 * 180 / np.pi)
     law = out["law"]

@@ -89,9 +89,13 @@ def run_fit(args):
         ax.figure.savefig(buf, format="png", dpi=150, bbox_inches="tight")
         atomic_write(args.plot, buf.getvalue(), force=args.force)
     if args.json:
+        # the schema: "joints" with exactly these keys, the law with its extras
+        keys = ("neck_mm", "k_nmm_per_deg", "k_nm_per_rad", "r2", "points")
         law_json = law.to_dict()
-        print_json({"joints": [j.to_dict() for j in joints], "law": law_json,
-                    "comparison": comparison.to_dict()})
+        law_json["fits"] = [j.to_dict() for j in joints]       # stderr, nonlinearity, source
+        law_json["comparison"] = comparison.to_dict()
+        print_json({"joints": [{k: j.to_dict()[k] for k in keys} for j in joints],
+                    "law": law_json})
         return 0
     print(f"{'neck [mm]':>9} {'k [N·mm/deg]':>13} {'k [N·m/rad]':>12} {'R²':>8} "
           f"{'points':>6} {'nonlin.':>8}")
