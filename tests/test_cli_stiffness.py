@@ -60,3 +60,10 @@ def test_bad_input_exits_2_with_one_line(tables, capsys, argv, match):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("kind", ["quadratic", "power", "series", "auto"])
+def test_fit_text_output_for_every_law(tables, capsys, kind):
+    assert main(["stiffness", "fit", str(tables), "--law", kind]) == 0
+    out = capsys.readouterr().out
+    assert "law (" in out and "LOO RMSE" in out

@@ -103,9 +103,12 @@ def run_fit(args):
         print(f"{j.neck_mm:>9.3f} {j.k_nmm_per_deg:>13.4f} {j.stiffness:>12.5f} "
               f"{j.r2:>8.5f} {j.points:>6d} {j.nonlinearity:>8.3f}")
     c = law.coefficients
-    formula = {"quadratic": f"k = {c[0]:.5g} + {c[1]:.5g}·d + {c[2]:.5g}·d²",
-               "power": f"k = {c[0]:.5g}·d^{c[1]:.4g}",
-               "series": f"1/k = 1/({c[0]:.5g}·d^{c[1]:.4g}) + 1/{c[2]:.5g}"}[law.kind]
+    if law.kind == "quadratic":
+        formula = f"k = {c[0]:.5g} + {c[1]:.5g}·d + {c[2]:.5g}·d²"
+    elif law.kind == "power":
+        formula = f"k = {c[0]:.5g}·d^{c[1]:.4g}"
+    else:
+        formula = f"1/k = 1/({c[0]:.5g}·d^{c[1]:.4g}) + 1/{c[2]:.5g}"
     print(f"\nlaw ({law.kind}, d in mm, k in N·mm/deg, valid {law.range_mm[0]:g}–"
           f"{law.range_mm[1]:g} mm): {formula}")
     if not law.is_monotone():
