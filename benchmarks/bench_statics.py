@@ -7,7 +7,10 @@ Cases (median wall time per solve, one process, 2-core machine):
 * 3D, the 10-module example robot (stiffness per section 0.45/0.26/0.14 N·m/rad, in the
   published 2–8 N·mm/deg range), hanging with a sideways gravity component, T1 = 2.5 N,
   T2 = 0.8 N: warm (started from the previous load case's shape, loads perturbed) and cold
-  (from straight); casadi's virtual machine and the compiled model.
+  (from straight); casadi's virtual machine (compiled=False), the explicitly compiled model
+  (compiled=True) and the default compiled="auto" after its switch: the structure is solved
+  N times (N = the auto threshold, 30), the background build is waited for, then timed
+  (rows "*_auto", labelled "default (auto-compiled after N solves)").
 * planar: the same robot, T1 only, no gravity.
 * N = 10 / 30 / 100 uniform modules, 3D (T1, T2, gravity), cold and warm.
 * a sweep of 1,000 load cases (T1, T2 on a serpentine grid, warm started).
@@ -40,6 +43,7 @@ from modten_design.mjcf import (mujoco_equilibrium, mujoco_joint_angles,  # noqa
                                 robot_to_mjcf)
 from modten_design.robot import (JointSpec, Module, Robot, SegmentSpec, Tendon,  # noqa: E402
                                  load_robot)
+from modten_design import statics  # noqa: E402
 from modten_design.statics import solve_shape  # noqa: E402
 
 K = np.array([0.45] * 3 + [0.26] * 3 + [0.14] * 4)       # N·m/rad per section (assumed)
@@ -57,6 +61,23 @@ def uniform(n):
     tendons = tuple(Tendon(f"T{j + 1}", 0.011, math.radians(a), n - 1)
                     for j, a in enumerate((0, 90, 180, 270)))
     return Robot(f"uniform{n}", (m,) * n, tendons, gravity=GRAVITY)
+
+
+def switch_to_auto(robot, loads, **kw):
+    """Solve ``robot``'s structure with the default compiled="auto" until its background
+    build starts (the threshold's number of solves), wait for it; the switch's record."""
+    n = statics._auto_threshold()
+    t0 = time.perf_counter()
+    for i in range(n):
+        solve_shape(robot, tensions=loads, **kw)
+    t1 = time.perf_counter()
+    done = statics._wait_for_auto_builds(timeout=600)
+    from modten_design.model import build_model
+    model = build_model(robot, twist=kw.get("twist", False))
+    sysd = model.system((False,) * len(robot.tendons), False)
+    return {"solves_before_build": n, "vm_solves_s": t1 - t0,
+            "build_wait_s": time.perf_counter() - t1, "finished": done,
+            "state": sysd.get("_auto_state", "not started")}
 
 
 def timed(fn, repeat):
@@ -118,12 +139,14 @@ def bench_mujoco(robot, repeat):
     mujoco_equilibrium(m, d)
     q_eq = d.qpos.copy()
     kw = dict(twist=True, torsion_stiffness=K)
-    ref = {c: solve_shape(robot, tensions=LOADS, compiled=c, **kw) for c in (False, True)}
+    ref = {c: solve_shape(robot, tensions=LOADS, compiled=c, **kw)
+           for c in (False, True, "auto")}
 
     def loads(i):
         return {k: v * (1 + 1e-3 * ((i % 7) - 3)) for k, v in LOADS.items()}
 
-    t = {k: [] for k in ("mj_warm", "mj_cold", "vm_warm", "vm_cold", "cc_warm", "cc_cold")}
+    t = {k: [] for k in ("mj_warm", "mj_cold", "vm_warm", "vm_cold", "cc_warm", "cc_cold",
+                         "auto_warm", "auto_cold")}
     its = 0
     for i in range(repeat):
         ctrl = [loads(i).get(tn.name, 0.0) for tn in robot.tendons]
@@ -137,7 +160,8 @@ def bench_mujoco(robot, repeat):
         d.ctrl[:] = ctrl
         _, its, _ = mujoco_equilibrium(m, d)
         t["mj_cold"].append(time.perf_counter() - t0)
-        for c, tag in ((False, "vm"), (True, "cc")):
+        order = ((False, "vm"), (True, "cc"), ("auto", "auto"))
+        for c, tag in order[i % 3:] + order[:i % 3]:    # rotated: no order advantage
             t0 = time.perf_counter()
             solve_shape(robot, tensions=loads(i), q0=ref[c], compiled=c, **kw)
             t[f"{tag}_warm"].append(time.perf_counter() - t0)
@@ -170,6 +194,8 @@ def bench_mujoco(robot, repeat):
             "newton_iterations_cold": its, "ours_twist_vm_warm_ms": med["vm_warm"],
             "ours_twist_vm_cold_ms": med["vm_cold"], "ours_twist_compiled_warm_ms":
             med["cc_warm"], "ours_twist_compiled_cold_ms": med["cc_cold"],
+            "ours_twist_auto_warm_ms": med["auto_warm"],
+            "ours_twist_auto_cold_ms": med["auto_cold"],
             "max_axis_error_deg_vs_ours": err, "settle_ms": 1e3 * settle,
             "settle_steps": steps, "timestep_s": m.opt.timestep}
 
@@ -187,18 +213,27 @@ def main(argv=None):
                        "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"),
                        "load_average": os.getloadavg()}, "cases": {}}
     C = res["cases"]
-    C["3d_10_vm"] = bench_solver(robot, LOADS, rep)
+    # first, before compiled=True has built anything in this process: the auto switch
+    twk = dict(twist=True, torsion_stiffness=K)
+    res["auto_compile_after"] = statics._auto_threshold()
+    res["auto_switch"] = {"3d_10": switch_to_auto(robot, LOADS),
+                          "3d_10_twist": switch_to_auto(robot, LOADS, **twk)}
+    C["3d_10_auto"] = bench_solver(robot, LOADS, rep)
+    C["3d_10_twist_auto"] = bench_solver(robot, LOADS, rep, **twk)
+    C["3d_10_vm"] = bench_solver(robot, LOADS, rep, compiled=False)
     C["3d_10_compiled"] = bench_solver(robot, LOADS, rep, compiled=True)
-    C["3d_10_twist_vm"] = bench_solver(robot, LOADS, rep, twist=True, torsion_stiffness=K)
+    C["3d_10_twist_vm"] = bench_solver(robot, LOADS, rep, twist=True, torsion_stiffness=K,
+                                       compiled=False)
     C["3d_10_twist_compiled"] = bench_solver(robot, LOADS, rep, twist=True,
                                              torsion_stiffness=K, compiled=True)
     flat = robot.with_(gravity=(0.0, 0.0, 0.0))
-    C["planar_10_vm"] = bench_solver(flat, {"T1": 2.5}, rep)
+    C["planar_10_vm"] = bench_solver(flat, {"T1": 2.5}, rep, compiled=False)
     C["planar_10_compiled"] = bench_solver(flat, {"T1": 2.5}, rep, compiled=True)
     for n in ((10, 30) if args.quick else (10, 30, 100)):
-        C[f"3d_uniform_{n}_vm"] = bench_solver(uniform(n), LOADS, max(5, rep // (n // 10)))
+        C[f"3d_uniform_{n}_vm"] = bench_solver(uniform(n), LOADS, max(5, rep // (n // 10)),
+                                               compiled=False)
     C["sweep_1000_compiled"] = bench_sweep(robot, 1000, compiled=True)
-    C["sweep_1000_vm"] = bench_sweep(robot, 1000 if not args.quick else 200)
+    C["sweep_1000_vm"] = bench_sweep(robot, 1000 if not args.quick else 200, compiled=False)
     try:
         C["mujoco_10"] = bench_mujoco(robot, max(20, rep // 2))
     except ImportError:
@@ -209,14 +244,18 @@ def main(argv=None):
             "warm_twist_compiled": mj["newton_warm_ms"] / mj["ours_twist_compiled_warm_ms"],
             "cold_twist_compiled": mj["newton_cold_ms"] / mj["ours_twist_compiled_cold_ms"],
             "warm_twist_vm": mj["newton_warm_ms"] / mj["ours_twist_vm_warm_ms"],
+            "warm_twist_auto": mj["newton_warm_ms"] / mj["ours_twist_auto_warm_ms"],
+            "cold_twist_auto": mj["newton_cold_ms"] / mj["ours_twist_auto_cold_ms"],
             "cold_twist_vm": mj["newton_cold_ms"] / mj["ours_twist_vm_cold_ms"],
             "settle_vs_warm_twist_compiled": mj["settle_ms"] / mj["ours_twist_compiled_warm_ms"],
         }
+    n_auto = res["auto_compile_after"]
     print(f"{'case':<24} {'warm ms':>9} {'cold ms':>9} {'its w/c':>8} {'first s':>8}")
     for name, r in C.items():
         if "warm_ms" in r:
+            label = f"  default (auto-compiled after {n_auto} solves)" if "auto" in name else ""
             print(f"{name:<24} {r['warm_ms']:>9.3f} {r['cold_ms']:>9.3f} "
-                  f"{r['iterations_warm']:>3}/{r['iterations_cold']:<4} {r['first_s']:>8.2f}")
+                  f"{r['iterations_warm']:>3}/{r['iterations_cold']:<4} {r['first_s']:>8.2f}{label}")
     for name in ("sweep_1000_compiled", "sweep_1000_vm"):
         r = C[name]
         print(f"{name:<24} {r['cases']} cases: {r['total_s']:.3f} s, "
@@ -229,8 +268,15 @@ def main(argv=None):
               f"{mj['ours_twist_vm_cold_ms']:>9.3f}")
         print(f"{'  interleaved: compiled':<24} {mj['ours_twist_compiled_warm_ms']:>9.3f} "
               f"{mj['ours_twist_compiled_cold_ms']:>9.3f}")
+        print(f"{'  interleaved: default':<24} {mj['ours_twist_auto_warm_ms']:>9.3f} "
+              f"{mj['ours_twist_auto_cold_ms']:>9.3f}  (auto-compiled after {n_auto} solves)")
         print("speed-up vs MuJoCo Newton: " + ", ".join(
             f"{k} {v:.1f}x" for k, v in res["speedup_vs_mujoco_newton"].items()))
+    for name, sw in res["auto_switch"].items():
+        print(f"auto switch {name}: {sw['solves_before_build']} VM solves "
+              f"({sw['vm_solves_s'] * 1e3:.1f} ms incl. building the model), then waited {sw['build_wait_s']:.2f} s for "
+              f"the background build ({sw['state']}; a quick load if already in the disk "
+              "cache)")
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=2) + "\n")

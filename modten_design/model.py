@@ -50,6 +50,7 @@ True
 """
 from __future__ import annotations
 
+import atexit
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -942,49 +943,127 @@ def _unpacker(fn, i, offset):
     return scatter
 
 
+# Compiler runs in progress (any thread): Popen -> temporary files, so that interpreter exit
+# can stop them (a daemon build thread is frozen at exit, its compiler would run on).
+_COMPILER_RUNS: dict = {}
+
+
+def _stop_compiler_runs():
+    """atexit: kill compiler runs still going and remove their temporary files."""
+    import contextlib
+    import os
+    for proc, paths in list(_COMPILER_RUNS.items()):
+        with contextlib.suppress(OSError):
+            proc.kill()
+        with contextlib.suppress(Exception):
+            proc.wait(timeout=5)
+        for path in paths:
+            with contextlib.suppress(OSError):
+                os.remove(path)
+
+
+atexit.register(_stop_compiler_runs)
+
+
+def _c_source(fn) -> str:
+    """The C source of casadi Function ``fn`` as a string (no files, no chdir: safe in a
+    background thread)."""
+    cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False, "main": False})
+    cg.add(fn)
+    return cg.dump()
+
+
+def default_codegen_dir() -> str:
+    """Folder of the compiled-model cache: ``$MODTEN_CODEGEN_DIR``, else
+    ``<tempdir>/modten_design_codegen``."""
+    import os
+    import tempfile
+    return os.environ.get("MODTEN_CODEGEN_DIR") or os.path.join(tempfile.gettempdir(),
+                                                                 "modten_design_codegen")
+
+
+def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str:
+    """Path of the shared library of casadi Function ``fn``, compiled if not cached.
+
+    The cache key is a hash of the generated C source, the casadi version and the flags;
+    the library and its source are ``<cache_dir>/<name>_<hash>.so`` / ``.c``.  The compiler
+    is ``$CC`` (split like a shell command; default ``gcc``).  Builds write to temporary
+    names unique to the process and thread and rename at the end, so concurrent builds of
+    the same library (threads, processes) are safe; a failed or interrupted build removes
+    its temporary files.
+
+    Raises
+    ------
+    OSError
+        The compiler cannot be run (e.g. ``$CC`` is not a program) or the folder is not
+        writable.
+    RuntimeError
+        The compiler failed or timed out.
+    """
+    import hashlib
+    import os
+    import shlex
+    import subprocess
+    import threading
+
+    folder = cache_dir or default_codegen_dir()
+    os.makedirs(folder, exist_ok=True)
+    name = fn.name()
+    source = _c_source(fn)
+    key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{source}"
+    digest = hashlib.sha1(key.encode()).hexdigest()[:16]
+    lib_path = os.path.join(folder, f"{name}_{digest}.so")
+    if os.path.exists(lib_path):
+        return lib_path
+    tag = f"{os.getpid()}_{threading.get_ident()}"
+    base = os.path.join(folder, f"{name}_{digest}")
+    tmp_c, tmp_lib = f"{base}.{tag}.tmp.c", f"{base}.{tag}.tmp.so"
+    cc = shlex.split(os.environ.get("CC") or "gcc")
+    try:
+        with open(tmp_c, "w") as fh:
+            fh.write(source)
+        proc = subprocess.Popen([*cc, *flags, "-shared", "-fPIC", "-o", tmp_lib, tmp_c],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                stdin=subprocess.DEVNULL, text=True)
+        _COMPILER_RUNS[proc] = (tmp_c, tmp_lib)
+        try:
+            _, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            raise RuntimeError(f"compiling {name} timed out after {timeout:g} s") from None
+        finally:
+            _COMPILER_RUNS.pop(proc, None)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling {name} with {cc[0]} failed: {err[-500:]}")
+        os.replace(tmp_lib, lib_path)
+        os.replace(tmp_c, f"{base}.c")
+    finally:
+        for path in (tmp_c, tmp_lib):
+            if os.path.exists(path):
+                os.remove(path)
+    return lib_path
+
+
 class CompiledFunction(_NumpyIO):
-    """A casadi Function compiled to C (``Function.generate`` + the system C compiler) and
+    """A casadi Function compiled to C (``casadi.CodeGenerator`` + the system C compiler) and
     called through ctypes: the same numbers as the casadi virtual machine, about 4× faster
     per evaluation than :class:`BufferedFunction` (10-module KKT system: ~7 µs against
     ~30 µs on the 2-core benchmark machine, benchmarks/bench_statics.py).
 
     ``f(*inputs)`` takes dense float arrays (the inputs' sizes) and returns the outputs as
     dense numpy arrays of the outputs' shapes.  The shared library is cached on disk by the
-    hash of its C source, so each structure is compiled once per machine (at -O1: about
-    2 s for the 10-module KKT system, 4 s with twist, 9 s for 30 modules).
+    hash of its C source (:func:`compile_library`), so each structure is compiled once per
+    machine (at -O1: about 2 s for the 10-module KKT system, 4 s with twist, 9 s for 30
+    modules).  Safe to construct in a background thread (no chdir, no files in the working
+    directory).
     """
 
     def __init__(self, fn, *, flags=("-O1",), cache_dir=None):
         import ctypes
-        import hashlib
-        import os
-        import subprocess
-        import tempfile
 
-        folder = cache_dir or os.path.join(tempfile.gettempdir(), "modten_design_codegen")
-        os.makedirs(folder, exist_ok=True)
         name = fn.name()
-        with tempfile.TemporaryDirectory() as tmp:
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                fn.generate(f"{name}.c", {"with_header": False, "main": False})
-                source = open(f"{name}.c").read()
-            finally:
-                os.chdir(cwd)
-        digest = hashlib.sha1((source + " ".join(flags)).encode()).hexdigest()[:16]
-        lib_path = os.path.join(folder, f"{name}_{digest}.so")
-        if not os.path.exists(lib_path):
-            c_path = lib_path[:-3] + ".c"
-            with open(c_path, "w") as fh:
-                fh.write(source)
-            cc = os.environ.get("CC", "gcc")
-            tmp_lib = f"{lib_path}.{os.getpid()}.tmp"
-            proc = subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", tmp_lib, c_path],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling {name} failed: {proc.stderr[-500:]}")
-            os.replace(tmp_lib, lib_path)
+        lib_path = compile_library(fn, flags=flags, cache_dir=cache_dir)
         lib = ctypes.CDLL(lib_path)
         self._lib = lib
         self._fn = getattr(lib, name)

@@ -554,3 +554,136 @@ def test_self_contact_capsules_against_sampling():
             assert brute                   # the case does test overlaps
         if per_joint == 25.0:
             assert not found
+
+
+# ------------------------------------------------------------------ compiled="auto"
+def _fresh_auto_structure(monkeypatch, tmp_path, robot, after, **kw):
+    """The robot's structure with its compiled="auto" state reset (restored afterwards), a
+    private library cache and a small solve count before the build."""
+    from modten_design import statics
+    from modten_design.model import build_model
+    model = build_model(robot, **kw)
+    sysd = model.system((False,) * len(robot.tendons), False)
+    for key in ("_auto_count", "_auto_state", "_auto_ready", "_compiled"):
+        if key in sysd:
+            monkeypatch.delitem(sysd, key)
+    monkeypatch.setattr(model, "_compiled_forward", None, raising=False)
+    monkeypatch.setattr(statics, "_AUTO_COMPILE_AFTER", after)
+    monkeypatch.setattr(statics, "_AUTO_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(statics, "_auto_broken_cc", set())
+    monkeypatch.setattr(statics, "_auto_noted", [False])
+    return sysd
+
+
+def _auto_loads(i):
+    return {"T1": 1.0 + 0.25 * i, "T2": 0.5 + 0.1 * (i % 3)}
+
+
+def test_auto_compiled_switch_gives_the_same_shapes(monkeypatch, tmp_path):
+    import shutil
+    import warnings
+    from modten_design import statics
+    from modten_design.model import CompiledFunction
+    if shutil.which("gcc") is None and not __import__("os").environ.get("CC"):
+        pytest.skip("no C compiler")
+    robot = make_robot(2, gravity=(0.0, 1.0, -9.81))
+    sysd = _fresh_auto_structure(monkeypatch, tmp_path, robot, after=3)
+    ref = [solve_shape(robot, tensions=_auto_loads(i), compiled=False) for i in range(8)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        before = [solve_shape(robot, tensions=_auto_loads(i)) for i in range(3)]
+        assert sysd["_auto_state"] in ("building", "ready")     # the 3rd solve started it
+        during = []
+        while sysd["_auto_state"] == "building" and len(during) < 5000:   # solves meanwhile
+            during.append(solve_shape(robot, tensions=_auto_loads(len(during) % 8)))
+        assert statics._wait_for_auto_builds(timeout=120)
+        assert sysd["_auto_state"] == "ready"
+        kkt, fwd = sysd["_auto_ready"]
+        assert isinstance(kkt, CompiledFunction) and isinstance(fwd, CompiledFunction)
+        calls = []
+
+        def counted(*a):
+            calls.append(1)
+            return kkt(*a)
+        monkeypatch.setitem(sysd, "_auto_ready", (counted, fwd))
+        after = [solve_shape(robot, tensions=_auto_loads(i)) for i in range(8)]
+    assert calls, "the solves after the build did not use the compiled model"
+    for s, r in list(zip(before, ref)) + list(zip(after, ref)):
+        np.testing.assert_allclose(s.lam, r.lam, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.theta, r.theta, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.pivots, r.pivots, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.tip, r.tip, rtol=0, atol=1e-12)
+    for i, s in enumerate(during):
+        np.testing.assert_allclose(s.lam, ref[i % 8].lam, rtol=0, atol=1e-12)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names and all(n.endswith((".so", ".c")) and ".tmp" not in n for n in names), names
+
+
+def test_auto_compiled_without_compiler_stays_on_the_vm(monkeypatch, tmp_path, caplog):
+    import logging
+    import warnings
+    from modten_design import statics
+    robot = make_robot(2, gravity=(0.0, 1.0, -9.81))
+    sysd = _fresh_auto_structure(monkeypatch, tmp_path, robot, after=2)
+    sysd_twist = _fresh_auto_structure(monkeypatch, tmp_path, robot, after=2, twist=True)
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    ref = [solve_shape(robot, tensions=_auto_loads(i), compiled=False) for i in range(6)]
+    with warnings.catch_warnings(), caplog.at_level(logging.DEBUG, logger=statics.__name__):
+        warnings.simplefilter("error")
+        got = [solve_shape(robot, tensions=_auto_loads(i)) for i in range(3)]
+        assert statics._wait_for_auto_builds(timeout=60)
+        got += [solve_shape(robot, tensions=_auto_loads(i)) for i in range(3, 6)]
+        for i in range(3):      # another structure: the missing compiler is not retried
+            solve_shape(robot, tensions=_auto_loads(i), twist=True)
+        assert statics._wait_for_auto_builds(timeout=60)
+    assert sysd["_auto_state"] == "failed" and "_auto_ready" not in sysd
+    assert sysd_twist["_auto_state"] == "no compiler"
+    notes = [r for r in caplog.records if "compiled='auto'" in r.getMessage()]
+    assert len(notes) == 1 and notes[0].levelno == logging.DEBUG
+    assert "no-such-compiler" in notes[0].getMessage()
+    for s, r in zip(got, ref):
+        np.testing.assert_allclose(s.lam, r.lam, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.pivots, r.pivots, rtol=0, atol=1e-12)
+    assert [p.name for p in tmp_path.iterdir()] == []        # no temporary files left
+
+
+def test_exit_during_an_auto_build_does_not_hang(tmp_path):
+    # a "compiler" that sleeps: the interpreter must exit at once, kill it, leave no files
+    import os
+    import subprocess
+    import sys
+    import textwrap
+    pidfile = tmp_path / "cc.pid"
+    fake_cc = tmp_path / "slow_cc.py"
+    fake_cc.write_text(f"import os, time\nopen({str(pidfile)!r}, 'w').write(str(os.getpid()))"
+                       "\ntime.sleep(120)\n")
+    cache = tmp_path / "cache"
+    script = textwrap.dedent(f"""
+        import os, time
+        from modten_design import statics
+        from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
+        m = Module(JointSpec(0.024, stiffness=0.3), SegmentSpec(0.035, 0.03, 0.016))
+        robot = Robot("exit", (m,) * 2, (Tendon("T1", 0.011, 0.0, 1),
+                      Tendon("T2", 0.011, 1.5707963267948966, 1)), gravity=(0, 1, -9.81))
+        statics._AUTO_COMPILE_AFTER, statics._AUTO_CACHE_DIR = 1, {str(cache)!r}
+        statics.solve_shape(robot, tensions={{"T1": 1.0, "T2": 0.5}}, twist=True)
+        t = time.monotonic()
+        while not os.path.exists({str(pidfile)!r}) and time.monotonic() - t < 60:
+            time.sleep(0.02)
+        print("exiting")
+    """)
+    env = dict(os.environ, CC=f"{sys.executable} {fake_cc}")
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=90, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "exiting" in proc.stdout
+    pid = int(pidfile.read_text())
+    with pytest.raises(ProcessLookupError):      # killed and reaped, not left running
+        os.kill(pid, 0)
+    assert list(cache.iterdir()) == []           # no temporary source or library left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache", "cc.pid", "slow_cc.py"]
+
+
+def test_compiled_must_be_auto_or_bool():
+    with pytest.raises(ParameterError, match="compiled"):
+        solve_shape(make_robot(2), tensions={"T1": 1.0}, compiled="yes")
