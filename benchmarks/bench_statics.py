@@ -255,7 +255,8 @@ def main(argv=None):
         if "warm_ms" in r:
             label = f"  default (auto-compiled after {n_auto} solves)" if "auto" in name else ""
             print(f"{name:<24} {r['warm_ms']:>9.3f} {r['cold_ms']:>9.3f} "
-                  f"{r['iterations_warm']:>3}/{r['iterations_cold']:<4} {r['first_s']:>8.2f}{label}")
+                  f"{r['iterations_warm']:>3}/{r['iterations_cold']:<4} {r['first_s']:>8.2f}"
+                  f"{label}")
     for name in ("sweep_1000_compiled", "sweep_1000_vm"):
         r = C[name]
         print(f"{name:<24} {r['cases']} cases: {r['total_s']:.3f} s, "
@@ -274,7 +275,8 @@ def main(argv=None):
             f"{k} {v:.1f}x" for k, v in res["speedup_vs_mujoco_newton"].items()))
     for name, sw in res["auto_switch"].items():
         print(f"auto switch {name}: {sw['solves_before_build']} VM solves "
-              f"({sw['vm_solves_s'] * 1e3:.1f} ms incl. building the model), then waited {sw['build_wait_s']:.2f} s for "
+              f"({sw['vm_solves_s'] * 1e3:.1f} ms incl. building the model), then waited "
+              f"{sw['build_wait_s']:.2f} s for "
               f"the background build ({sw['state']}; a quick load if already in the disk "
               "cache)")
     out = Path(args.output)

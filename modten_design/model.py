@@ -965,6 +965,23 @@ def _stop_compiler_runs():
 atexit.register(_stop_compiler_runs)
 
 
+class CompilerNotFoundError(OSError):
+    """The C compiler (``$CC``, default gcc) cannot be run."""
+
+
+def _check_cache_folder(folder):
+    """Refuse a library folder another user owns or others may write to (a shared temp
+    folder: a library planted there would be loaded into this process)."""
+    import os
+    import stat
+    if not hasattr(os, "getuid"):
+        return
+    st = os.stat(folder)
+    if st.st_uid != os.getuid() or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise PermissionError(f"the compiled-model cache {folder} is not private to this "
+                              "user (owner or permissions); set MODTEN_CODEGEN_DIR")
+
+
 def _c_source(fn) -> str:
     """The C source of casadi Function ``fn`` as a string (no files, no chdir: safe in a
     background thread)."""
@@ -994,9 +1011,10 @@ def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str
 
     Raises
     ------
+    CompilerNotFoundError
+        The compiler cannot be run (e.g. ``$CC`` is not a program).
     OSError
-        The compiler cannot be run (e.g. ``$CC`` is not a program) or the folder is not
-        writable.
+        The folder is not writable, or not private to this user.
     RuntimeError
         The compiler failed or timed out.
     """
@@ -1007,7 +1025,8 @@ def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str
     import threading
 
     folder = cache_dir or default_codegen_dir()
-    os.makedirs(folder, exist_ok=True)
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    _check_cache_folder(folder)
     name = fn.name()
     source = _c_source(fn)
     key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{source}"
@@ -1022,9 +1041,13 @@ def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str
     try:
         with open(tmp_c, "w") as fh:
             fh.write(source)
-        proc = subprocess.Popen([*cc, *flags, "-shared", "-fPIC", "-o", tmp_lib, tmp_c],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                stdin=subprocess.DEVNULL, text=True)
+        try:
+            proc = subprocess.Popen([*cc, *flags, "-shared", "-fPIC", "-o", tmp_lib, tmp_c],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    stdin=subprocess.DEVNULL, text=True)
+        except OSError as exc:
+            raise CompilerNotFoundError(f"cannot run the C compiler {cc[0]!r} "
+                                        f"($CC): {exc}") from exc
         _COMPILER_RUNS[proc] = (tmp_c, tmp_lib)
         try:
             _, err = proc.communicate(timeout=timeout)

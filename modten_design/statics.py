@@ -502,7 +502,8 @@ def solve_shape(robot, tensions=None, pulls=None, *, gravity=True, tip_force=Non
         Direction the tendons slide with friction: "in" (being pulled: tension falls toward
         the anchor) or "out" (being released: tension rises toward the anchor).
     compiled : "auto", True or False
-        How the model is evaluated; the numbers are the same either way (to ~1e-15).
+        How the model is evaluated; the numbers are the same either way (to rounding; the
+        tests compare shapes to 1e-12).
         False: casadi's virtual machine through numpy buffers.  True: C code generated
         from the model, compiled with ``$CC`` (default gcc) and cached on disk by the hash
         of the source (``$MODTEN_CODEGEN_DIR``, default ``<tempdir>/modten_design_codegen``);
@@ -744,7 +745,7 @@ def _auto_note(msg):
 def _auto_build(model, sysd, cache_dir, cc):
     """Background thread: compile the structure's KKT system and forward map, then publish
     both with one reference assignment (solves read ``sysd["_auto_ready"]`` once)."""
-    from .model import CompiledFunction, _c_source
+    from .model import CompiledFunction, CompilerNotFoundError, _c_source
     try:
         if len(_c_source(sysd["KKT"])) > _AUTO_MAX_SOURCE:
             sysd["_auto_state"] = "too large"
@@ -757,9 +758,9 @@ def _auto_build(model, sysd, cache_dir, cc):
         sysd["_compiled"] = kkt
         sysd["_auto_ready"] = (kkt, fwd)           # the atomic swap
         sysd["_auto_state"] = "ready"
-    except OSError as exc:           # compiler missing / not runnable, folder not writable
+    except OSError as exc:           # compiler missing / not runnable, folder not usable
         sysd["_auto_state"] = "failed"
-        if isinstance(exc, (FileNotFoundError, PermissionError)):
+        if isinstance(exc, CompilerNotFoundError):
             _auto_broken_cc.add(cc)
         _auto_note(f"cannot build the compiled model ({exc})")
     except Exception as exc:         # noqa: BLE001  a failed build must never reach a solve

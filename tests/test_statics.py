@@ -687,3 +687,16 @@ def test_exit_during_an_auto_build_does_not_hang(tmp_path):
 def test_compiled_must_be_auto_or_bool():
     with pytest.raises(ParameterError, match="compiled"):
         solve_shape(make_robot(2), tensions={"T1": 1.0}, compiled="yes")
+
+
+def test_compiled_cache_folder_writable_by_others_is_refused(tmp_path):
+    # a library planted in a shared folder would be loaded into the process: refuse it
+    import os
+    from modten_design.model import build_model, compile_library
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    os.chmod(shared, 0o777)
+    model = build_model(make_robot(2))
+    with pytest.raises(PermissionError, match="MODTEN_CODEGEN_DIR"):
+        compile_library(model.forward, cache_dir=str(shared))
+    assert list(shared.iterdir()) == []
