@@ -17,6 +17,10 @@ internal states: target errors, obstacle clearances, contacts, and the print-tol
 Discrete manufacturing choices (a catalog of printable necks, at most ``M`` distinct joint
 types, sections of equal joints) are solved by rounding with a local search that re-solves the
 statics for every candidate, and optionally by bonmin (casadi's MINLP plugin) for comparison.
+Segment (limb) lengths can be chosen from a set of printable lengths too (``segment_lengths``):
+they are parameters of the model's equations, so the NLP relaxes them continuously, and the
+rounded lengths are improved by a local search over the set whose every candidate is a full
+neck design checked by forward solves.
 
 Targets (all positions in the base frame, m; modules 0-based here, 1-based in task files):
 
@@ -433,6 +437,10 @@ class Design:
         iterations (IPOPT), statics_solves, time_s, method, objective, comparison, ...
     bend_limit : float
         Bend limit used, rad.
+    free_tensions : dict case -> {tendon: N}
+    length_choice : list of int or None
+        With ``segment_lengths``: per module, the index of its segment length in the sorted
+        set of printable lengths (the lengths themselves: :attr:`segment_lengths`).
     """
 
     robot: object
@@ -447,10 +455,16 @@ class Design:
     stats: dict
     bend_limit: float
     free_tensions: dict = field(default_factory=dict)
+    length_choice: list | None = None
 
     @property
     def necks_mm(self) -> np.ndarray:
         return self.necks / MM
+
+    @property
+    def segment_lengths(self) -> np.ndarray:
+        """The designed robot's segment lengths, ``(n,)`` m."""
+        return np.array([m.segment.length for m in self.robot.modules])
 
     @property
     def max_error(self) -> float:
@@ -465,6 +479,8 @@ class Design:
             "stiffness_nmm_per_deg": (self.stiffness / NMM_PER_DEG).tolist(),
             "catalog_choice": self.catalog_choice,
             "types_mm": [t / MM for t in self.types],
+            "segment_lengths_mm": (self.segment_lengths / MM).tolist(),
+            "length_choice": self.length_choice,
             "bend_limit_deg": self.bend_limit / DEG,
             "free_tensions_n": {c: dict(v) for c, v in self.free_tensions.items()},
             "cases": [c.to_dict() for c in self.cases],
@@ -803,7 +819,8 @@ class _NLP:
     """The casadi NLP over (neck groups, per scenario and case: q, T_d, λ; free tensions)."""
 
     def __init__(self, pcs, law, groups, lo_mm, hi_mm, bend_limit, tension_limit, tol, dtol,
-                 scenarios, robust, reg_center_mm, softmin_tau=1.0, weights=None):
+                 scenarios, robust, reg_center_mm, softmin_tau=1.0, weights=None,
+                 lengths=None):
         import casadi as ca
 
         self.pcs, self.groups = pcs, groups
@@ -819,6 +836,21 @@ class _NLP:
         g_all, lbg, ubg = [], [], []
         self.blocks = []        # per (scenario, case): slices of q, Td, lam; free tension slice
         off = ng
+        # relaxed segment lengths (mm), one per module, after the necks: ``lengths`` is
+        # (lo_mm, hi_mm, start_mm (n,), com fraction (n,)); the centre of mass keeps its
+        # fraction of the length and the mass stays (as Robot.with_segment_lengths)
+        self.len_slice, self.l0_mm = None, None
+        xl = None
+        if lengths is not None:
+            llo, lhi, l0, frac = lengths
+            xl = ca.SX.sym("l_mm", n)
+            X.append(xl)
+            lbx.append(np.full(n, llo))
+            ubx.append(np.full(n, lhi))
+            self.len_slice = slice(off, off + n)
+            self.l0_mm = np.asarray(l0, float)
+            com_frac = ca.DM(np.asarray(frac, float))
+            off += n
         free_slices, tfs = [], []
         for ci, pc in enumerate(pcs):
             nf = len(pc.free)
@@ -858,7 +890,11 @@ class _NLP:
                     Tf = tfs[ci]
                     T = ca.vertcat(*[Tf[pc.free.index(nm)] if nm in pc.free else T[j]
                                      for j, nm in enumerate(pc.robot.tendon_names)])
-                p = m.with_params(pc.p, k_bend=k, tension=T)
+                if xl is None:
+                    p = m.with_params(pc.p, k_bend=k, tension=T)
+                else:
+                    p = m.with_params(pc.p, k_bend=k, tension=T, segment_length=xl * MM,
+                                      com=com_frac * xl * MM)
                 F, C, _, _ = pc.sysd["KKT"](z, p)
                 q = z[:nq]
                 g_all.append(F)
@@ -904,6 +940,8 @@ class _NLP:
                 np.asarray(weights, float)
             f = sum(float(wi) * e for wi, e in zip(w, terms_per_scen))
         f = f + 1e-6 * ca.sumsqr(xs - ca.DM(reg_center_mm))
+        if xl is not None:
+            f = f + 1e-6 * ca.sumsqr(xl - ca.DM(self.l0_mm))
         self.x = ca.vertcat(*X)
         self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
         self.g = ca.vertcat(*g_all)
@@ -995,6 +1033,8 @@ class _NLP:
     def x0(self, necks_grp_mm, shapes_per_case, free_vals):
         x = np.zeros(self.nx)
         x[:self.ng] = necks_grp_mm
+        if self.len_slice is not None:
+            x[self.len_slice] = self.l0_mm
         for ci, sl in enumerate(self.free_slices):
             x[sl] = free_vals[ci]
         for si, ci, sq, sd, sl in self.blocks:
@@ -1215,7 +1255,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  direction_tolerance=DEFAULT_DIRECTION_TOLERANCE, bend_limit=None,
                  tension_limit=math.inf, print_tolerance=PRINT_TOLERANCE, monte_carlo=0,
                  robust=None, robust_samples=4, discrete="auto", init=None, seed=0,
-                 max_iter=500, tolerance_report=True, progress=None) -> Design:
+                 max_iter=500, tolerance_report=True, segment_lengths=None,
+                 max_length_designs=24, progress=None) -> Design:
     """Choose neck diameters so that ``robot`` meets the targets of every load case.
 
     Parameters
@@ -1270,6 +1311,26 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     init : (n,) m, optional
         Initial necks (default: closed form where it applies, else the robot's necks, else
         mid-range).
+    segment_lengths : sequence of m, optional
+        A set of printable segment (limb) lengths: each module's segment length is chosen
+        from it together with the necks (the template's lengths are then only a start).
+        The lengths are parameters of the model's equations, so they are first relaxed
+        continuously in the NLP (between the shortest and the longest length of the set,
+        necks continuous, nominal loads); the relaxed lengths are rounded to the set, and a
+        local search changes one module's length to a neighbouring value of the set at a time
+        (first improvement, candidates nearest the relaxed lengths first; a candidate that
+        meets every target counts as better than one that misses) until a candidate
+        meets every target (success ends the search: a lower objective inside the tolerance
+        is not worth more designs), no neighbour improves, or ``max_length_designs``
+        candidates were designed.  Every candidate is a full design of the necks with all the
+        other options (catalog, types, sections, robust) and is compared by its forward-solved
+        (nominal) objective.  A segment keeps its mass and the fraction of its
+        length at which its centre of mass sits (:meth:`Robot.with_segment_lengths`).  The
+        chosen lengths are ``Design.segment_lengths`` (and the designed robot's), the indices
+        ``Design.length_choice``, the search in ``stats['lengths']``.  The tolerance report
+        covers the necks only (the lengths are rigid parts).
+    max_length_designs : int
+        Budget of neck designs for the segment-length search.
     progress : callable(str), optional
         Called with progress messages.
 
@@ -1316,6 +1377,20 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         if bad.size:
             raise ParameterError(f"catalog neck {bad[0] / MM:g} mm is outside the usable range "
                                  f"{lo / MM:g}–{hi / MM:g} mm (law and printable range)")
+    if segment_lengths is not None:
+        try:
+            lset = np.unique(np.asarray(segment_lengths, float).ravel())
+        except (TypeError, ValueError):
+            raise ParameterError(f"segment_lengths must be numbers (m), got "
+                                 f"{segment_lengths!r}") from None
+        if lset.size == 0:
+            raise ParameterError("segment_lengths must hold at least one length (m)")
+        if not np.all(np.isfinite(lset)) or lset[0] <= 0:
+            raise ParameterError(f"segment_lengths must be finite and > 0 (m), got "
+                                 f"{lset.tolist()}")
+        if int(max_length_designs) != max_length_designs or max_length_designs < 1:
+            raise ParameterError(f"max_length_designs must be an integer >= 1, got "
+                                 f"{max_length_designs!r}")
     if max_types is not None and (int(max_types) != max_types or max_types < 1):
         raise ParameterError(f"max_types must be an integer >= 1, got {max_types!r}")
     if robust not in (None, "expected", "worst"):
@@ -1353,6 +1428,18 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
 
     free0 = [np.array([0.5 * sum(c.free_tensions[nm]) for nm in pc.free])
              for c, pc in zip(cases, pcs)]
+    if segment_lengths is not None:
+        kw = dict(law=law, neck_range=(lo, hi), catalog=catalog, max_types=max_types,
+                  sections=sections, tolerance=tolerance,
+                  direction_tolerance=direction_tolerance, bend_limit=bend_limit,
+                  tension_limit=tension_limit, print_tolerance=print_tolerance,
+                  robust=robust, robust_samples=robust_samples, discrete=discrete, init=init,
+                  seed=seed, max_iter=max_iter)
+        return _design_lengths(robot, cases, lset, pcs=pcs, law=law, groups=groups,
+                               neck_lo=lo, neck_hi=hi, d0g=d0g, free0=free0,
+                               max_designs=int(max_length_designs), kw=kw,
+                               tolerance_report=tolerance_report, monte_carlo=monte_carlo,
+                               counter=counter, t_start=t_start, say=say, progress=progress)
     rng = np.random.default_rng(seed)
     delta_mm = print_tolerance / MM
     scen, weights = [np.zeros(n)], None
@@ -1549,6 +1636,113 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                   catalog_choice=choice, types=types, cases=res, success=bool(ok),
                   reason=why, tolerance=tol_rep, stats=stats, bend_limit=bend_limit,
                   free_tensions=free_dict(free_list))
+
+
+def _design_lengths(robot, cases, lset, *, pcs, law, groups, neck_lo, neck_hi, d0g, free0,
+                    max_designs, kw, tolerance_report, monte_carlo, counter, t_start, say,
+                    progress):
+    """Segment lengths from the set ``lset`` (sorted, m) together with the necks.
+
+    Continuous relaxation of the lengths in the NLP, rounding to the set, then a local search
+    over the set in which every candidate is a full :func:`design_necks` of its necks (see
+    the ``segment_lengths`` parameter there).
+    """
+    n = robot.n_modules
+    K = lset.size
+    frac = np.array([m.segment.com / m.segment.length for m in robot.modules])
+    l_tmpl = np.array([m.segment.length for m in robot.modules])
+    l0 = np.clip(l_tmpl, lset[0], lset[-1])
+    rel = {"set_mm": (lset / MM).tolist(), "template_mm": (l_tmpl / MM).tolist()}
+    if K > 1:
+        say(f"segment lengths: relaxing {n} lengths in {lset[0] / MM:g}–{lset[-1] / MM:g} mm "
+            "in the NLP")
+        nlp = _NLP(pcs, law, groups, neck_lo / MM, neck_hi / MM, kw["bend_limit"],
+                   kw["tension_limit"], kw["tolerance"], kw["direction_tolerance"],
+                   [np.zeros(n)], None, d0g / MM,
+                   lengths=(lset[0] / MM, lset[-1] / MM, l0 / MM, frac))
+        start = robot.with_segment_lengths(l0).with_necks(nlp.G @ d0g)
+        shapes = []
+        for ci, pc in enumerate(pcs):
+            ten = _case_tensions(pc.case, dict(zip(pc.free, free0[ci])))
+            try:
+                shapes.append(_forward(pc, start, ten, counter=counter))
+            except ConvergenceError:
+                shapes.append(None)
+        x, f, st = nlp.solve(nlp.x0(d0g / MM, shapes, free0), max_iter=kw["max_iter"])
+        lr = np.clip(x[nlp.len_slice] * MM, lset[0], lset[-1])
+        dr = np.clip(nlp.G @ (x[:nlp.ng] * MM), neck_lo, neck_hi)
+        rel.update(relaxed_mm=(lr / MM).tolist(), relaxed_necks_mm=(dr / MM).tolist(),
+                   relaxed_status=st.get("return_status", ""),
+                   relaxed_objective=float(f), relaxed_iterations=int(st.get("iter_count", 0)))
+    else:
+        lr = l0         # one length: nothing to relax
+        dr = np.zeros(n)
+        for gi, mods in enumerate(groups):
+            dr[list(mods)] = d0g[gi]
+    seen = {}
+
+    def design_at(idx):
+        key = tuple(int(i) for i in idx)
+        if key not in seen:
+            rb = robot.with_segment_lengths(lset[list(key)]).with_necks(dr)
+            seen[key] = design_necks(rb, cases, tolerance_report=False, **kw)
+            d = seen[key]
+            say(f"segment lengths {', '.join(f'{v:g}' for v in lset[list(key)] / MM)} mm: "
+                f"objective {d.stats['objective']:.4g}"
+                f"{'' if d.success else ' (targets missed)'}")
+        return seen[key]
+
+    cur = [int(np.argmin(np.abs(lset - v))) for v in lr]
+    best = design_at(cur)
+    improved = not best.success
+    while improved and len(seen) < max_designs:
+        improved = False
+        moves = []
+        for i in range(n):
+            for step in (-1, 1):
+                j = cur[i] + step
+                if 0 <= j < K:
+                    a = list(cur)
+                    a[i] = j
+                    moves.append(a)
+        moves.sort(key=lambda a: float(np.sum(np.abs(lset[a] - lr))))
+        for a in moves:
+            if tuple(a) in seen:
+                continue        # evaluated before, and not better than the current best
+            if len(seen) >= max_designs:
+                improved = True     # moves left untried: stopped by the budget
+                break
+            d = design_at(a)
+            fb = best.stats["objective"]
+            # a design that meets every target beats one that misses (whatever the objective)
+            if (d.success and not best.success) or d.stats["objective"] < fb - 1e-9 * max(1.0, fb):
+                cur, best = a, d
+                improved = not d.success     # a design that meets every target ends it
+                break
+    final = best
+    if tolerance_report:
+        # the same design again (same inputs, deterministic), now with the tolerance report
+        rb = robot.with_segment_lengths(lset[cur]).with_necks(dr)
+        final = design_necks(rb, cases, tolerance_report=True, monte_carlo=monte_carlo,
+                             progress=progress, **kw)
+    rel.update(choice_mm=(lset[cur] / MM).tolist(), designs=len(seen),
+               stopped=("targets met" if best.success else "budget" if improved
+                        else "local minimum"),
+               candidates=[{"lengths_mm": (lset[list(k)] / MM).tolist(),
+                            "objective": float(v.stats["objective"]),
+                            "success": bool(v.success)} for k, v in seen.items()])
+    stats = dict(final.stats)
+    extra = [v for v in seen.values()] + ([final] if final is not best else [])
+    stats["statics_solves"] = counter[0] + sum(v.stats["statics_solves"] for v in extra)
+    stats["iterations"] = rel.get("relaxed_iterations", 0) + sum(v.stats["iterations"]
+                                                                   for v in extra)
+    stats["nlp_solves"] = (K > 1) + sum(v.stats["nlp_solves"] for v in extra)
+    stats["method"] = f"{final.stats['method']}; segment lengths: relaxation + local search"
+    stats["lengths"] = rel
+    stats["time_s"] = time.perf_counter() - t_start
+    say(f"segment lengths chosen: {', '.join(f'{v:g}' for v in lset[cur] / MM)} mm after "
+        f"{len(seen)} designs")
+    return replace(final, stats=stats, length_choice=list(cur))
 
 
 def _orthogonal_corners(n, samples, rng):

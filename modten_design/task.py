@@ -27,6 +27,8 @@ last module).  A task file::
     catalog_mm = [3.0, 3.5, 4.0]      # only these necks
     max_types = 3                     # at most this many distinct necks
     sections = [[1, 2, 3], [4, 5, 6]] # modules sharing one neck
+    segment_lengths_mm = [25.0, 35.0, 45.0]  # choose each segment's length from these too
+    max_length_designs = 24           # budget of neck designs for the length search
 
     [[case]]
     name = "reach"
@@ -69,7 +71,8 @@ _TOP = {"robot", "name", "description", "design", "limits", "manufacturing", "ca
 _DESIGN = {"tolerance_mm", "direction_tolerance_deg", "print_tolerance_mm", "monte_carlo",
            "robust", "robust_samples", "discrete", "seed", "max_iter", "init_mm"}
 _LIMITS = {"tension_n", "bend_deg"}
-_MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections"}
+_MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections", "segment_lengths_mm",
+          "max_length_designs"}
 _CASE = {"name", "gravity", "tensions_n", "pulls_mm", "free_tensions_n", "tip_force_n",
          "target", "description"}
 _TARGET = {
@@ -379,6 +382,22 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
             seen |= set(mods)
             out.append(mods)
         opts["sections"] = out
+    if "segment_lengths_mm" in man:
+        c = man["segment_lengths_mm"]
+        if not isinstance(c, list):
+            raise ParameterError(f"{source}: segment_lengths_mm in [manufacturing] must be a "
+                                 "list of printable segment lengths (mm)")
+        if not c:
+            raise ParameterError(f"{source}: segment_lengths_mm in [manufacturing] is empty: "
+                                 "give at least one segment length (mm)")
+        opts["segment_lengths"] = np.array([_num(x, "segment_lengths_mm", "[manufacturing]",
+                                                 source, positive=True) for x in c]) * MM
+    if "max_length_designs" in man:
+        if "segment_lengths_mm" not in man:
+            raise ParameterError(f"{source}: max_length_designs in [manufacturing] needs "
+                                 "segment_lengths_mm (the set of lengths to choose from)")
+        opts["max_length_designs"] = _int(man["max_length_designs"], "max_length_designs",
+                                          "[manufacturing]", source, lo=1)
 
     cases_raw = d.get("case", [])
     if not isinstance(cases_raw, list) or not cases_raw:

@@ -386,3 +386,97 @@ def test_robust_worst_survives_the_catalog_rounding():
     wc_nom = objective_errors(nominal, case, corners).max()
     wc_rob = objective_errors(worst, case, corners).max()
     assert wc_rob < 0.92 * wc_nom                         # measured 2.06 vs 2.41 mm
+
+
+# ------------------------------------------------------------------ segment lengths (item 3)
+# Every module's top face is a target, so the segment lengths are pinned by the targets (the
+# distance between consecutive top faces depends on the bend and on the length): the template's
+# uniform 35 mm segments cannot reach, only lengths from the set can.
+LENGTH_SET = np.array([25.0, 30.0, 35.0, 40.0, 45.0]) * MM
+
+
+def mixed_length_robot(necks_mm, lengths_mm):
+    r = make_robot(necks_mm)
+    return r.with_segment_lengths(np.asarray(lengths_mm) * MM)
+
+
+def all_tops_cases(true, loads):
+    cases = []
+    for name, t in loads.items():
+        s = solve_shape(true, tensions=t)
+        cases.append(LoadCase(name, tensions=t, gravity=False,
+                              targets=tuple(PointTarget(i, s.tops[i])
+                                            for i in range(true.n_modules))))
+    return cases
+
+
+def test_segment_lengths_from_a_set_meet_targets_of_a_mixed_robot(tmp_path):
+    from modten_design.robot import load_robot, save_robot
+
+    true = mixed_length_robot([6.5, 5.5, 4.5, 3.5], [45.0, 25.0, 40.0, 30.0])
+    cases = all_tops_cases(true, {"bend_x": {"T1": 2.0}, "bend_xy": {"T1": 1.5, "T2": 1.0}})
+    template = true.with_segment_lengths(np.full(4, 35 * MM)).with_necks(np.full(4, 5 * MM))
+    fixed = design_necks(template, cases, tolerance_report=False)
+    assert not fixed.success and fixed.max_error > 5 * MM     # the necks alone cannot do it
+    d = design_necks(template, cases, segment_lengths=LENGTH_SET, tolerance_report=False)
+    assert d.success, d.reason
+    # lengths only from the set, reported, and carried by the designed robot
+    assert all(np.any(np.isclose(v, LENGTH_SET, rtol=0, atol=1e-12)) for v in d.segment_lengths)
+    np.testing.assert_allclose(LENGTH_SET[d.length_choice], d.segment_lengths, rtol=0, atol=0)
+    np.testing.assert_allclose(d.segment_lengths / MM, [45.0, 25.0, 40.0, 30.0], atol=1e-12)
+    assert d.to_dict()["segment_lengths_mm"] == pytest.approx([45.0, 25.0, 40.0, 30.0])
+    # independent forward solves of the returned robot meet every target to 0.5 mm
+    for case in cases:
+        s = solve_shape(d.robot, tensions=case.tensions, gravity=False)
+        for t in case.targets:
+            assert np.linalg.norm(s.tops[t.module] - t.point) <= 0.5 * MM
+    # save_robot writes the chosen lengths
+    back = load_robot(save_robot(d.robot, tmp_path / "designed.toml"))
+    np.testing.assert_allclose([m.segment.length for m in back.modules], d.segment_lengths,
+                               rtol=0, atol=1e-12)
+    st = d.stats["lengths"]
+    assert st["designs"] <= 24 and len(st["candidates"]) == st["designs"]
+    assert d.stats["statics_solves"] > 0
+
+
+def test_segment_lengths_with_a_neck_catalog():
+    catalog = np.array([4.0, 5.0, 6.0]) * MM
+    true = mixed_length_robot([6.0, 5.0, 4.0], [45.0, 25.0, 35.0])
+    cases = all_tops_cases(true, {"curl": {"T1": 2.0}})
+    template = true.with_segment_lengths(np.full(3, 35 * MM)).with_necks(np.full(3, 5 * MM))
+    d = design_necks(template, cases, segment_lengths=LENGTH_SET, catalog=catalog,
+                     tolerance_report=False)
+    assert d.success, d.reason
+    assert all(np.any(np.isclose(v, catalog, rtol=0, atol=1e-12)) for v in d.necks)
+    assert all(np.any(np.isclose(v, LENGTH_SET, rtol=0, atol=1e-12)) for v in d.segment_lengths)
+    s = solve_shape(d.robot, tensions={"T1": 2.0}, gravity=False)
+    for t in cases[0].targets:
+        assert np.linalg.norm(s.tops[t.module] - t.point) <= 0.5 * MM
+
+
+def test_no_length_set_can_reach_returns_failure_with_the_best_design():
+    true = mixed_length_robot([6.0, 5.0, 4.0], [45.0, 25.0, 35.0])
+    cases = all_tops_cases(true, {"curl": {"T1": 2.0}})
+    short = np.array([20.0, 25.0, 30.0]) * MM          # the first segment needs 45 mm
+    template = true.with_segment_lengths(np.full(3, 25 * MM)).with_necks(np.full(3, 5 * MM))
+    d = design_necks(template, cases, segment_lengths=short, tolerance_report=False)
+    assert not d.success and "missed" in d.reason
+    assert d.max_error > 0.5 * MM and all(c.converged for c in d.cases)
+    assert all(np.any(np.isclose(v, short, rtol=0, atol=1e-12)) for v in d.segment_lengths)
+    # the best design: no other choice of lengths from the set does better (exhaustive, with
+    # the necks designed for each of the 27 choices)
+    best = min(design_necks(template.with_segment_lengths(short[list(c)]), cases,
+                            tolerance_report=False).stats["objective"]
+               for c in itertools.product(range(3), repeat=3))
+    assert d.stats["objective"] <= best * (1 + 1e-6)
+
+
+def test_segment_length_arguments_are_checked():
+    r = make_robot([5.0, 5.0])
+    case = LoadCase("c", tensions={"T1": 1.0}, targets=(PointTarget(1, [0, 0, 0.1]),))
+    with pytest.raises(ParameterError, match="segment_lengths must hold"):
+        design_necks(r, [case], segment_lengths=[])
+    with pytest.raises(ParameterError, match="segment_lengths must be finite and > 0"):
+        design_necks(r, [case], segment_lengths=[0.03, -0.01])
+    with pytest.raises(ParameterError, match="max_length_designs"):
+        design_necks(r, [case], segment_lengths=[0.03], max_length_designs=0)

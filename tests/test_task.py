@@ -105,6 +105,19 @@ direction = [1, 0, 0]
     (CASE.replace("point_mm", "piont_mm") % "0, 0, 100", "", r"did you mean 'point_mm'"),
     (CASE.replace('kind = "point"', 'kind = "blob"') % "0, 0, 100", "", r"kind in .*blob"),
     (CASE % "0, 0", "", r"point_mm in .* list of 3 numbers"),
+    (CASE % "0, 0, 100", "[manufacturing]\nsegment_lengths_mm = []",
+     r"segment_lengths_mm in \[manufacturing\] is empty"),
+    (CASE % "0, 0, 100", "[manufacturing]\nsegment_lengths_mm = 35.0",
+     r"segment_lengths_mm in \[manufacturing\] must be a list"),
+    (CASE % "0, 0, 100", "[manufacturing]\nsegment_lengths_mm = [25.0, -5.0]",
+     r"segment_lengths_mm in \[manufacturing\] must be > 0"),
+    (CASE % "0, 0, 100", "[manufacturing]\nsegment_length_mm = [25.0, 35.0]",
+     r"unknown key 'segment_length_mm' in \[manufacturing\] \(did you mean "
+     r"'segment_lengths_mm'"),
+    (CASE % "0, 0, 100", "[manufacturing]\nmax_length_designs = 5",
+     r"max_length_designs in \[manufacturing\] needs segment_lengths_mm"),
+    (CASE % "0, 0, 100", "[manufacturing]\nsegment_lengths_mm = [25.0]\nmax_length_designs = 0",
+     r"max_length_designs in \[manufacturing\] must be an integer >= 1"),
 ])
 def test_bad_task_files_name_the_key(tmp_path, body, manufacturing, match):
     with pytest.raises(ParameterError, match=match):
@@ -142,3 +155,27 @@ def test_cli_unreachable_exit_status(tmp_path, capsys):
     status = main(["design", str(p), "--quiet"])
     text = capsys.readouterr().out
     assert status == 1 and "NOT MET" in text and "missed" in text
+
+
+def test_task_segment_lengths_design_and_saved_robot(tmp_path, capsys):
+    """segment_lengths_mm in [manufacturing]: parsed to m, the lengths come from the set, the
+    JSON reports them and the written robot file carries them."""
+    from modten_design.cli import main
+    from modten_design.robot import load_robot
+
+    tip = ", ".join(f"{v:.6f}" for v in tip_target_mm())
+    p = write_task(tmp_path, CASE % tip, "[manufacturing]\n"
+                   "segment_lengths_mm = [25.0, 35.0, 45.0]\nmax_length_designs = 6")
+    t = load_task(p)
+    np.testing.assert_allclose(t.options["segment_lengths"], [0.025, 0.035, 0.045], rtol=0,
+                               atol=1e-15)
+    assert t.options["max_length_designs"] == 6
+    out = tmp_path / "out"
+    status = main(["design", str(p), "--json", "-o", str(out), "--no-stl", "--quiet"])
+    d = json.loads(capsys.readouterr().out)
+    assert status == 0 and d["success"] is True and d["cases"][0]["max_error_mm"] <= 0.5
+    assert all(v in (25.0, 35.0, 45.0) for v in d["segment_lengths_mm"])
+    assert d["stats"]["lengths"]["designs"] <= 6
+    r = load_robot(out / "task_robot.toml")
+    np.testing.assert_allclose([m.segment.length / 1e-3 for m in r.modules],
+                               d["segment_lengths_mm"], atol=1e-9)
