@@ -179,3 +179,14 @@ def test_task_segment_lengths_design_and_saved_robot(tmp_path, capsys):
     r = load_robot(out / "task_robot.toml")
     np.testing.assert_allclose([m.segment.length / 1e-3 for m in r.modules],
                                d["segment_lengths_mm"], atol=1e-9)
+
+
+def test_task_segment_lengths_in_the_text_table(tmp_path, capsys):
+    from modten_design.cli import main
+
+    tip = ", ".join(f"{v:.6f}" for v in tip_target_mm())
+    p = write_task(tmp_path, CASE % tip, "[manufacturing]\n"
+                   "segment_lengths_mm = [25.0, 35.0, 45.0]\nmax_length_designs = 4")
+    assert main(["design", str(p), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "segment_mm" in text

@@ -97,10 +97,14 @@ def run(args):
           f"{design.stats['statics_solves']} statics solves, {elapsed:.2f} s)")
     if not design.success:
         print(f"reason: {design.reason}")
-    print(f"{'module':>6} {'neck_mm':>8} {'k_nmm_per_deg':>14} {'catalog':>8}")
+    lengths = design.segment_lengths if design.length_choice is not None else None
+    extra = f" {'segment_mm':>10}" if lengths is not None else ""
+    print(f"{'module':>6} {'neck_mm':>8} {'k_nmm_per_deg':>14} {'catalog':>8}{extra}")
     for i, d in enumerate(design.necks):
         cat = "" if design.catalog_choice is None else f"#{design.catalog_choice[i] + 1}"
-        print(f"{i + 1:>6} {d / MM:>8.3f} {design.stiffness[i] / NMM_PER_DEG:>14.3f} {cat:>8}")
+        seg = f" {lengths[i] / MM:>10.2f}" if lengths is not None else ""
+        print(f"{i + 1:>6} {d / MM:>8.3f} {design.stiffness[i] / NMM_PER_DEG:>14.3f} {cat:>8}"
+              f"{seg}")
     print("types: " + ", ".join(f"{t / MM:g} mm" for t in design.types))
     for c in design.cases:
         ten = ", ".join(f"{k} {v:.3f} N" for k, v in c.tensions.items())
