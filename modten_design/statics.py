@@ -771,8 +771,10 @@ def _auto_build(model, sysd, cache_dir, cc):
 def _auto_count(model, sysd):
     """Count a solve of this structure; start the background build at the threshold."""
     n = sysd["_auto_count"] = sysd.get("_auto_count", 0) + 1
+    if "_auto_state" in sysd:           # started, failed or refused already
+        return
     limit = _AUTO_COMPILE_AFTER if _AUTO_COMPILE_AFTER is not None else _auto_threshold()
-    if limit <= 0 or n < limit or "_auto_state" in sysd:
+    if limit <= 0 or n < limit:
         return
     import os
     cc = os.environ.get("CC") or "gcc"
