@@ -619,7 +619,7 @@ class MeasuredAngles:
         """
         if label is None:
             if self.n_poses != 1:
-                raise ParameterError(f"{self.source or 'measured angles'} hold {self.n_poses} "
+                raise ParameterError(f"{self.source or 'measured angles'} holds {self.n_poses} "
                                      f"poses {list(self.poses)}: give the pose label")
             index = 0
         else:

@@ -41,6 +41,7 @@ def test_help_has_an_example(path, capsys):
 # one bad invocation per command: a missing input file, or a bad value
 BAD = {
     ("demo",): ["-o", "{file}"],                       # output is an existing file
+    ("compare",): ["/nonexistent/robot.toml", "/nonexistent/measured.csv"],
     ("design",): ["/nonexistent/task.toml"],
     ("shape",): ["/nonexistent/robot.toml"],
     ("stiffness", "fit"): ["/nonexistent/table.csv"],
@@ -82,3 +83,30 @@ def test_fea_sweep_with_progress_bars(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "neck" in proc.stderr and (out / "neck_4.0mm.csv").is_file()
+
+
+def test_compare_a_shape_with_itself_and_with_an_offset(tmp_path, capsys):
+    """Measured angles written from the predicted shape give RMSE 0; bent ones do not."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from modten_design.kinematics import write_measured_angles
+    from modten_design.robot import load_robot
+    from modten_design.statics import solve_shape
+
+    robot_file = Path(__file__).resolve().parent.parent / "examples" / "modten10.toml"
+    shape = solve_shape(load_robot(robot_file), tensions={"T1": 1.0})
+    same = write_measured_angles(tmp_path / "same.csv", shape.theta, shape.lam)
+    assert main(["compare", str(robot_file), str(same), "--tension", "T1=1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["rmse_mm"] == pytest.approx(0.0, abs=1e-3)   # the CSV rounds the degrees
+    lam = shape.lam.copy()
+    lam[0] += np.radians(2.0)                      # the base joint bent 2° more
+    off = write_measured_angles(tmp_path / "off.csv", shape.theta, lam)
+    assert main(["compare", str(robot_file), str(off), "--tension", "T1=1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["rmse_mm"] > 1.0 and d["lambda_error_deg"][0] == pytest.approx(-2.0, abs=1e-5)
+    assert main(["compare", str(robot_file), str(off), "--tension", "T1=1"]) == 0
+    assert "position RMSE" in capsys.readouterr().out
