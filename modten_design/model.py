@@ -77,7 +77,9 @@ class ModelSpec:
 
     n : number of modules; tendon_ends : 0-based end module per tendon; obstacle_kinds;
     force_modules / moment_modules : the segment each point force / moment acts on;
-    twist, planar : the joint parametrisation; friction : capstan friction at the holes.
+    twist, planar : the joint parametrisation; friction : capstan friction at the holes;
+    cubic : the opt-in nonlinear joint spring (a ``k_cubic`` parameter block, N·m/rad³, and
+    the energy ¼ k3 λ⁴ per joint; off: the equations are exactly the linear ones).
     """
 
     n: int
@@ -88,6 +90,7 @@ class ModelSpec:
     twist: bool = False
     planar: bool = False
     friction: bool = False
+    cubic: bool = False
 
     @property
     def dof(self) -> int:
@@ -265,6 +268,7 @@ class Model:
         self.q_size = n * dof
         blocks = [("joint_length", n), ("segment_length", n), ("mass", n), ("com", n),
                   ("segment_radius", n), ("k_bend", n), ("k_twist", n),
+                  *([("k_cubic", n)] if spec.cubic else []),
                   ("tendon_radius", m), ("tendon_angle", m), ("tension", m),
                   ("pull", m), ("tendon_compliance", m), ("friction", m),
                   ("gravity", 3), ("tip_force", 3),
@@ -318,6 +322,7 @@ class Model:
         h, l, mass, com, rseg = (P("joint_length"), P("segment_length"), P("mass"), P("com"),
                                  P("segment_radius"))
         kb, kt = P("k_bend"), P("k_twist")
+        k3 = P("k_cubic") if spec.cubic else None
         tr, ta = P("tendon_radius"), P("tendon_angle")
         g, Ftip = P("gravity"), P("tip_force")
         u = P("planar_axis")
@@ -341,12 +346,16 @@ class Model:
                 Rel = _axis_rotation(u, qi)
                 w = qi * u
                 U_joint += 0.5 * kb[i] * qi ** 2
+                if spec.cubic:                  # ¼ k3 λ⁴, λ = |q_i| (the bend)
+                    U_joint += 0.25 * k3[i] * qi ** 4
                 B = u                           # rotations about u keep u fixed
                 coef = (ca.sin(qi), 1 - ca.cos(qi), u)
             else:
                 w = ca.mtimes(E, qi)
                 Rel, Jl, _, ca_, cb_ = local(w, ca.SX.zeros(3))
                 U_joint += 0.5 * kb[i] * (w[0] ** 2 + w[1] ** 2)
+                if spec.cubic:                  # ¼ k3 λ⁴, λ² = |tilt part of w|²
+                    U_joint += 0.25 * k3[i] * (w[0] ** 2 + w[1] ** 2) ** 2
                 if spec.twist:
                     U_joint += 0.5 * kt[i] * w[2] ** 2
                 B = ca.mtimes(R, ca.mtimes(Jl, E))
@@ -704,7 +713,7 @@ class Model:
     # ------------------------------------------------------------------ parameters
     def params(self, robot, *, tensions=None, pulls=None, gravity=None, tip_force=None,
                forces=(), moments=(), planar_axis=None, stiffness=None,
-               torsion_stiffness=None, friction=None) -> np.ndarray:
+               torsion_stiffness=None, friction=None, cubic_stiffness=None) -> np.ndarray:
         """Pack the parameter vector ``p`` for ``robot`` and a load case.
 
         Parameters
@@ -725,6 +734,8 @@ class Model:
         planar_axis : (3,) unit bending axis for planar models.
         stiffness, torsion_stiffness : (n,) N·m/rad, optional
             Override the robot's joint stiffnesses.
+        cubic_stiffness : (n,) N·m/rad³, optional
+            Override the robot's cubic coefficients (models built with ``cubic`` only).
         friction : dict name -> μ, optional
             Capstan friction coefficient per tendon (negative: the tendon slides out).
 
@@ -737,11 +748,12 @@ class Model:
         key = ("params", spec,
                None if stiffness is None else np.asarray(stiffness, float).tobytes(),
                None if torsion_stiffness is None else
-               np.asarray(torsion_stiffness, float).tobytes())
+               np.asarray(torsion_stiffness, float).tobytes(),
+               None if cubic_stiffness is None else np.asarray(cubic_stiffness, float).tobytes())
         cache = getattr(robot, "_cache", None)
         base = cache.get(key) if cache is not None else None
         if base is None:
-            base = self._robot_params(robot, stiffness, torsion_stiffness)
+            base = self._robot_params(robot, stiffness, torsion_stiffness, cubic_stiffness)
             if cache is not None:
                 cache[key] = base
         p = base.copy()
@@ -774,7 +786,8 @@ class Model:
             p[L["planar_axis"]] = planar_axis
         return p
 
-    def _robot_params(self, robot, stiffness, torsion_stiffness) -> np.ndarray:
+    def _robot_params(self, robot, stiffness, torsion_stiffness,
+                      cubic_stiffness=None) -> np.ndarray:
         """The load-independent part of :meth:`params` (geometry, stiffness, obstacles)."""
         spec = self.spec
         if robot.n_modules != spec.n or tuple(t.end_module for t in robot.tendons) != \
@@ -795,6 +808,12 @@ class Model:
         elif spec.twist:
             p[L["k_twist"]] = robot.torsion_stiffnesses() if stiffness is None else \
                 np.asarray(stiffness) * robot.torsion_stiffnesses() / robot.stiffnesses()
+        if cubic_stiffness is not None and not spec.cubic:
+            raise ParameterError("cubic_stiffness needs a model built with the cubic joint "
+                                 "spring (build_model(..., cubic=True))")
+        if spec.cubic:
+            p[L["k_cubic"]] = robot.cubic_stiffnesses() if cubic_stiffness is None else \
+                cubic_stiffness
         p[L["tendon_radius"]] = [t.radius for t in robot.tendons]
         p[L["tendon_angle"]] = [t.angle for t in robot.tendons]
         p[L["tendon_compliance"]] = [0.0 if t.stiffness is None else 1.0 / t.stiffness
@@ -847,7 +866,8 @@ def _build_cached(spec: ModelSpec) -> Model:
 
 
 def build_model(robot, *, twist: bool = False, planar: bool = False, force_modules=(),
-                moment_modules=(), with_obstacles: bool = True, friction: bool = False) -> Model:
+                moment_modules=(), with_obstacles: bool = True, friction: bool = False,
+                cubic: bool | None = None) -> Model:
     """The (cached) :class:`Model` for ``robot``'s structure.
 
     Parameters
@@ -863,19 +883,26 @@ def build_model(robot, *, twist: bool = False, planar: bool = False, force_modul
         Include the robot's obstacles as contact candidates.
     friction : bool
         Capstan friction at the holes (coefficients in the ``friction`` parameter block).
+    cubic : bool or None
+        The nonlinear joint spring ½ k λ² + ¼ k3 λ⁴ (``k_cubic`` block); None: on exactly
+        when the robot has a joint with k3 > 0 (:attr:`Robot.nonlinear`), so linear robots
+        keep the linear model.
 
     The cache key is the structure (:class:`ModelSpec`), not the numbers: robots with other
     stiffnesses, lengths or loads reuse the same Functions.
     """
     cache = getattr(robot, "_cache", None)
+    cubic = bool(getattr(robot, "nonlinear", False)) if cubic is None else bool(cubic)
     key = ("model", bool(twist), bool(planar), tuple(int(i) for i in force_modules),
            tuple(int(i) for i in moment_modules), bool(with_obstacles), bool(friction))
+    if cubic:
+        key = key + ("cubic",)
     if cache is not None and key in cache:      # robots are frozen: same structure
         return cache[key]
     spec = ModelSpec(robot.n_modules, tuple(t.end_module for t in robot.tendons),
                      tuple(o.kind for o in robot.obstacles) if with_obstacles else (),
                      tuple(int(i) for i in force_modules), tuple(int(i) for i in moment_modules),
-                     bool(twist) and not planar, bool(planar), bool(friction))
+                     bool(twist) and not planar, bool(planar), bool(friction), cubic)
     model = _build_cached(spec)
     if cache is not None:
         cache[key] = model

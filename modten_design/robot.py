@@ -95,12 +95,17 @@ class JointSpec:
         Bending stiffness k_b, N·m/rad.  A given stiffness wins over the neck.
     torsion_stiffness : float or None
         Torsion stiffness k_t, N·m/rad; None: ``torsion_ratio() * k_b`` (beam theory).
+    stiffness_cubic : float or None
+        Cubic bending coefficient k3 ≥ 0, N·m/rad³: the joint moment is k_b λ + k3 λ³ (energy
+        ½ k_b λ² + ¼ k3 λ⁴, λ the bend angle).  None: from the robot's ``cubic_law`` at the
+        neck if it has one, else 0 (the linear spring, the default).
     """
 
     length: float
     neck_diameter: float | None = None
     stiffness: float | None = None
     torsion_stiffness: float | None = None
+    stiffness_cubic: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "length", _finite(self.length, "joint length", positive=True))
@@ -110,6 +115,9 @@ class JointSpec:
                 object.__setattr__(self, name, _finite(v, f"joint {name}", positive=True))
             elif v is not None:
                 object.__setattr__(self, name, None)
+        if self.stiffness_cubic is not None:
+            object.__setattr__(self, "stiffness_cubic", _finite(
+                self.stiffness_cubic, "joint stiffness_cubic", nonneg=True))
         if self.neck_diameter is None and self.stiffness is None:
             raise ParameterError("a joint needs neck_diameter or stiffness")
 
@@ -297,6 +305,11 @@ class Robot:
         reference joint (``joint.reference_joint``).
     bend_limit : float
         Largest bend angle of a joint, rad (exports; default :data:`DEFAULT_BEND_LIMIT`).
+    cubic_law : CubicStiffnessLaw or None
+        Opt-in nonlinear spring: k3(d) for joints given by their neck without their own
+        ``stiffness_cubic`` (see :meth:`cubic_stiffnesses`).  None: linear joints.  Pair it
+        with ``stiffness_law=cubic_law.linear`` (k1 of the same fit), as
+        ``[stiffness] nonlinear = true`` does.
     source : str
         Where the robot came from (file name), for messages.
     """
@@ -310,6 +323,7 @@ class Robot:
     joint_geometry: object = None
     bend_limit: float = DEFAULT_BEND_LIMIT
     source: str = ""
+    cubic_law: object = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False, init=False)
 
     def __post_init__(self):
@@ -376,6 +390,24 @@ class Robot:
                     k[i] = float(law.stiffness(m.joint.neck_diameter))
             self._cache["k"] = k
         return self._cache["k"].copy()
+
+    def cubic_stiffnesses(self) -> np.ndarray:
+        """Cubic bending coefficient k3 of every joint, ``(n,)`` N·m/rad³ (given, else the
+        robot's ``cubic_law`` at the neck, else 0: the linear spring)."""
+        if "k3" not in self._cache:
+            k3 = np.zeros(self.n_modules)
+            for i, m in enumerate(self.modules):
+                if m.joint.stiffness_cubic is not None:
+                    k3[i] = m.joint.stiffness_cubic
+                elif self.cubic_law is not None and m.joint.neck_diameter is not None:
+                    k3[i] = float(self.cubic_law.k3(m.joint.neck_diameter))
+            self._cache["k3"] = k3
+        return self._cache["k3"].copy()
+
+    @property
+    def nonlinear(self) -> bool:
+        """True if any joint has a cubic spring term (k3 > 0)."""
+        return bool(np.any(self.cubic_stiffnesses() > 0))
 
     def torsion_stiffnesses(self) -> np.ndarray:
         """Torsion stiffness of every joint, ``(n,)`` N·m/rad (given, else
@@ -463,6 +495,7 @@ _MODULE_KEYS = {
     "neck_mm": "neck diameter, mm",
     "stiffness_nmm_per_deg": "bending stiffness, N·mm/deg",
     "torsion_stiffness_nmm_per_deg": "torsion stiffness, N·mm/deg",
+    "stiffness_cubic_nmm_per_deg3": "cubic bending coefficient k3 (M = kθ + k3θ³), N·mm/deg³",
 }
 _REQUIRED_MODULE = ("joint_length_mm", "segment_length_mm", "segment_mass_g",
                     "segment_radius_mm")
@@ -475,7 +508,10 @@ _OBSTACLE_KEYS = {
     "box": {"kind", "center_mm", "half_extents_mm", "rotation_deg"},
     "capsule": {"kind", "a_mm", "b_mm", "radius_mm"},
 }
-_STIFFNESS_KEYS = {"law_file", "fea_data", "kind"}
+_STIFFNESS_KEYS = {"law_file", "fea_data", "kind", "nonlinear"}
+
+#: One N·mm/deg³ in N·m/rad³ (the TOML key stiffness_cubic_nmm_per_deg3).
+NMM_PER_DEG3 = 1e-3 / DEG ** 3
 
 
 def _check_keys(table: dict, allowed, where: str, source: str):
@@ -514,13 +550,16 @@ def _module_from(values: dict, where: str, source: str) -> Module:
         if has_k else None
     kt = (_num(values, "torsion_stiffness_nmm_per_deg", where, source, positive=True)
           * NMM_PER_DEG if "torsion_stiffness_nmm_per_deg" in values else None)
+    k3 = (_num(values, "stiffness_cubic_nmm_per_deg3", where, source, nonneg=True)
+          * NMM_PER_DEG3 if "stiffness_cubic_nmm_per_deg3" in values else None)
     seg = SegmentSpec(
         length=_num(values, "segment_length_mm", where, source, positive=True) * MM,
         mass=_num(values, "segment_mass_g", where, source, nonneg=True) * G,
         radius=_num(values, "segment_radius_mm", where, source, positive=True) * MM,
         com=(_num(values, "segment_com_mm", where, source) * MM
              if "segment_com_mm" in values else None))
-    return Module(JointSpec(h, neck_diameter=neck, stiffness=k, torsion_stiffness=kt), seg)
+    return Module(JointSpec(h, neck_diameter=neck, stiffness=k, torsion_stiffness=kt,
+                            stiffness_cubic=k3), seg)
 
 
 def _rotation_from_euler_deg(angles) -> tuple:
@@ -646,7 +685,25 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     if "law_file" in stiff and "fea_data" in stiff:
         raise ParameterError(f"{source}: give law_file or fea_data in [stiffness], not both")
     base = Path(base_dir) if base_dir is not None else Path(".")
-    if "law_file" in stiff:
+    nonlinear = stiff.get("nonlinear", False)
+    if not isinstance(nonlinear, bool):
+        raise ParameterError(f"{source}: nonlinear in [stiffness] must be true or false, got "
+                             f"{nonlinear!r}")
+    cubic = None
+    if nonlinear and "law_file" in stiff:
+        raise ParameterError(f"{source}: nonlinear = true in [stiffness] needs fea_data (or "
+                             "none: the bundled tables), not law_file (a law file has no k3)")
+    if nonlinear:
+        # k1 and k3 from the same cubic fits M = k1 θ + k3 θ³ of the FEA tables
+        from .stiffness import default_cubic_law, fit_cubic_stiffness_law, fit_joint_stiffness
+        kind = str(stiff.get("kind", "series"))
+        if "fea_data" in stiff:
+            cubic = fit_cubic_stiffness_law(fit_joint_stiffness(base / str(stiff["fea_data"])),
+                                            kind, source=str(base / str(stiff["fea_data"])))
+        else:
+            cubic = default_cubic_law(kind) if "kind" in stiff else default_cubic_law()
+        law = cubic.linear
+    elif "law_file" in stiff:
         from .stiffness import StiffnessLaw
         law = StiffnessLaw.load(base / str(stiff["law_file"]))
     elif "fea_data" in stiff:
@@ -674,7 +731,7 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     try:
         return Robot(name, tuple(modules), tuple(tendons), tuple(gravity), tuple(obstacles),
                      stiffness_law=law, joint_geometry=geometry, bend_limit=bend,
-                     source=str(source))
+                     source=str(source), cubic_law=cubic)
     except ParameterError as exc:
         raise ParameterError(f"{source}: {exc}") from None
 
@@ -701,7 +758,8 @@ def robot_to_dict(robot: Robot) -> dict:
     """The TOML structure of ``robot`` (one ``[[section]]`` per run of equal modules).
 
     A stiffness law that is not the default is not written (save it with
-    ``StiffnessLaw.save`` and add ``[stiffness] law_file``).
+    ``StiffnessLaw.save`` and add ``[stiffness] law_file``); neither is a ``cubic_law`` (add
+    ``[stiffness] nonlinear = true``); per-joint ``stiffness_cubic`` is written.
     """
     d: dict = {"name": robot.name, "gravity": list(robot.gravity)}
     if abs(robot.bend_limit - DEFAULT_BEND_LIMIT) > 1e-15:
@@ -719,6 +777,8 @@ def robot_to_dict(robot: Robot) -> dict:
             s["stiffness_nmm_per_deg"] = m.joint.stiffness / NMM_PER_DEG
         if m.joint.torsion_stiffness is not None:
             s["torsion_stiffness_nmm_per_deg"] = m.joint.torsion_stiffness / NMM_PER_DEG
+        if m.joint.stiffness_cubic is not None:
+            s["stiffness_cubic_nmm_per_deg3"] = m.joint.stiffness_cubic / NMM_PER_DEG3
         if sections and sections[-1][1] == s:
             sections[-1][0] += 1
         else:
