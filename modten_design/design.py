@@ -1349,6 +1349,13 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     names = [c.name for c in cases]
     if len(set(names)) != len(names):
         raise ParameterError(f"case names must be unique, got {names}")
+    if robot.nonlinear:
+        # the NLP makes k_bend symbolic in the neck but would keep k3 at the template's
+        # values; refuse rather than design with an inconsistent spring
+        raise ParameterError(
+            f"robot {robot.name!r} has nonlinear joint springs (k3 > 0); design_necks "
+            "designs linear joints (M = k*theta) only: use a robot without [stiffness] "
+            "nonlinear = true")
     n = robot.n_modules
     for c in cases:
         for t in c.targets:

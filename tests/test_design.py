@@ -480,3 +480,13 @@ def test_segment_length_arguments_are_checked():
         design_necks(r, [case], segment_lengths=[0.03, -0.01])
     with pytest.raises(ParameterError, match="max_length_designs"):
         design_necks(r, [case], segment_lengths=[0.03], max_length_designs=0)
+
+
+def test_nonlinear_joint_robots_are_refused():
+    """design_necks optimises linear springs; a robot with k3 > 0 is refused, not mis-designed."""
+    m = Module(JointSpec(0.024, stiffness=0.1, stiffness_cubic=0.05), SegmentSpec(0.035, 0.03,
+                                                                                0.016))
+    robot = Robot("nl", (m, m), (Tendon("T1", 0.011, 0.0, 1),), gravity=(0, 0, 0))
+    case = LoadCase("c", targets=[PointTarget(1, (0.01, 0.0, 0.1))], tensions={"T1": 1.0})
+    with pytest.raises(ParameterError, match="nonlinear joint springs"):
+        design_necks(robot, [case])
