@@ -24,8 +24,6 @@ from modten_design.units import MM  # noqa: E402
 
 
 def render_joint(path: Path) -> None:
-    import trimesh
-
     fig = plt.figure(figsize=(12, 5.2))
     views = [(reference_joint(3.5), "neck 3.5 mm, solid"),
              (reference_joint(6.0, bore_diameter=2.0 * MM), "neck 6.0 mm, 2 mm bore")]

@@ -377,7 +377,7 @@ def test_bundled_example_is_a_noisy_prediction_of_the_bundled_robot():
     # The example is the predicted curl of examples/modten10.toml (published-trend stiffnesses)
     # plus 2° per axis direction noise (2.8° RMS); its direction RMSE against the noise-free
     # prediction must be near that, and it must regenerate exactly from its header's command.
-    from modten_design.kinematics import (_EXAMPLE_LOADS, _example_robot, _make_example_curl,
+    from modten_design.kinematics import (_EXAMPLE_LOADS, _example_robot,
                                           compare_shape)
     from modten_design.statics import solve_shape
     robot = _example_robot()
