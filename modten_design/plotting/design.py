@@ -11,14 +11,6 @@ from ..units import MM
 __all__ = ["plot_design_case", "plot_design"]
 
 
-def _axes(shape):
-    try:
-        from .shape import _plane_axes
-        return _plane_axes(shape)
-    except ImportError:  # pragma: no cover
-        return np.array([1.0, 0.0, 0.0])
-
-
 def plot_design_case(design, index: int = 0, ax=None, *, case=None, view: str = "auto"):
     """Draw case ``index`` of ``design``: the shape (with obstacles, tendons, contacts) and
     its targets (points ×, waypoints +, touch points ★, directions as arrows).
@@ -38,7 +30,7 @@ def plot_design_case(design, index: int = 0, ax=None, *, case=None, view: str = 
     """
     import matplotlib.pyplot as plt
 
-    from .shape import plot_shape
+    from .shape import plot_shape, projector
 
     res = design.cases[index]
     shape = res.shape
@@ -53,13 +45,7 @@ def plot_design_case(design, index: int = 0, ax=None, *, case=None, view: str = 
     title = (f"{design.robot.name} / {res.name}: max error {res.max_error_mm:.2f} mm"
              + ("" if design.success else " (not met)"))
     plot_shape(robot, shape, ax=ax, view=view, title=title)
-    e = None if three else _axes(shape)
-
-    def P(pts):
-        pts = np.atleast_2d(pts) / MM
-        if three:
-            return pts[:, 0], pts[:, 1], pts[:, 2]
-        return pts @ e, pts[:, 2]
+    P, e = projector(shape, three)
 
     if case is not None:
         for t in case.targets:

@@ -40,6 +40,20 @@ def _plane_axes(shape):
     return e
 
 
+def projector(shape, three: bool):
+    """``(P, e)``: P maps (k, 3) points in m to plot coordinates in mm, (x, y, z) for a 3D
+    view or (along e, z) for a planar one; e is the in-plane axis (None in 3D)."""
+    e = None if three else _plane_axes(shape)
+
+    def P(pts):
+        pts = np.atleast_2d(pts) / MM
+        if three:
+            return pts[:, 0], pts[:, 1], pts[:, 2]
+        return pts @ e, pts[:, 2]
+
+    return P, e
+
+
 def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = True,
                obstacles: bool = True, contacts: bool = True, force_scale: float | None = None,
                title: str | None = None):
@@ -68,13 +82,7 @@ def plot_shape(robot, shape, ax=None, *, view: str = "auto", tendons: bool = Tru
     if ax is None:
         fig = plt.figure(figsize=(6, 6))
         ax = fig.add_subplot(111, projection="3d" if three else None)
-    e = None if three else _plane_axes(shape)
-
-    def P(pts):
-        pts = np.atleast_2d(pts) / MM
-        if three:
-            return pts[:, 0], pts[:, 1], pts[:, 2]
-        return pts @ e, pts[:, 2]
+    P, e = projector(shape, three)
 
     # the centre line: base → pivot → lower face → top face → next pivot ...
     line = [np.zeros(3)]
