@@ -65,6 +65,13 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
         assert entry.state == "ready", entry.message
         kkt, fwd = entry.ready
         assert isinstance(kkt, CompiledFunction) and isinstance(fwd, CompiledFunction)
+        # force control without moments: the build process made the native Newton too,
+        # in the same library, and the solves use it
+        assert entry.native and entry.newton is not None
+        assert entry.newton.library == kkt._lib._name
+        native = [solve_shape(robot, tensions=_auto_loads(i), tol=1e-13) for i in range(8)]
+        tight = [solve_shape(robot, tensions=_auto_loads(i), tol=1e-13, compiled=False)
+                 for i in range(8)]
         calls = []
 
         def counted(*a):
@@ -78,6 +85,9 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
         np.testing.assert_allclose(s.theta, r.theta, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.pivots, r.pivots, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.tip, r.tip, rtol=0, atol=1e-12)
+    for s, r in zip(native, tight):      # the same equilibria, solved to 1e-13 by both
+        np.testing.assert_allclose(s.tip, r.tip, rtol=0, atol=1e-12)
+        assert s._problem.native(kkt) is not None
     for i, s in enumerate(during):
         np.testing.assert_allclose(s.lam, ref[i % 8].lam, rtol=0, atol=1e-12)
     names = sorted(p.name for p in fresh_auto.iterdir())

@@ -55,8 +55,10 @@ def test_batch_compiled_agrees_with_the_vm(tmp_path):
     try:
         robot = make_robot(2)
         cases = np.array([[t, 0.5 * t, 0.0, 0.2] for t in np.linspace(0, 3, 70)])
-        vm = solve_shapes(robot, cases, tol=TOL, compiled=False)
-        cc = solve_shapes(robot, cases, tol=TOL, compiled=True)
+        # solved well below the default tolerance: the compiled path (Newton in C) and the
+        # VM's lockstep Newton stop at different points within it, not at the same iterate
+        vm = solve_shapes(robot, cases, tol=1e-13, compiled=False)
+        cc = solve_shapes(robot, cases, tol=1e-13, compiled=True)
     finally:
         auto.configure(**prev)
     assert cc.compiled and not vm.compiled

@@ -23,7 +23,7 @@ import time
 import warnings
 
 __all__ = ["AutoCompiler", "Evaluators", "registry", "configure", "threshold", "wait",
-           "evaluators", "DEFAULT_AFTER", "MAX_SOURCE"]
+           "evaluators", "DEFAULT_AFTER", "MAX_SOURCE", "NATIVE_FLAGS"]
 
 #: Solves of one structure before ``compiled="auto"`` builds its C library.
 #:
@@ -38,6 +38,10 @@ DEFAULT_AFTER = 30
 #: and GBs of memory; the gain is then a small part of the solve time (dense linear algebra
 #: dominates), so they stay on the VM unless ``compiled=True`` asks.
 MAX_SOURCE = 3_000_000
+
+#: Compiler flags of a library with the native Newton (:mod:`.native`): the whole solve
+#: runs in it, so it is worth optimising (the disk cache keys native code by the CPU).
+NATIVE_FLAGS = ("-O3", "-march=native")
 
 _POLL_S = 0.02          # a solve looks at a running build at most this often
 _log = logging.getLogger(__name__)
@@ -81,15 +85,20 @@ class Evaluators:
         The compiled pair ``compiled="auto"`` uses once built (one read per solve: a solve
         never mixes the two).
     vm, compiled : (system, forward) or None
+    native : bool
+        The system's library also holds the native Newton (:mod:`.native`).
+    newton : NativeNewton or None
+        That Newton, once the compiled pair is there (set before ``ready``).
     message : str
         Why a build failed.
     """
 
     __slots__ = ("system_fn", "forward_fn", "flags", "count", "state", "ready", "vm",
-                 "compiled", "message", "_build", "_next_poll")
+                 "compiled", "message", "native", "newton", "_build", "_next_poll")
 
-    def __init__(self, system_fn, forward_fn, flags=("-O1",)):
+    def __init__(self, system_fn, forward_fn, flags=("-O1",), native=False):
         self.system_fn, self.forward_fn, self.flags = system_fn, forward_fn, tuple(flags)
+        self.native, self.newton = bool(native), None
         self.count = 0
         self.state = "counting"
         self.ready = self.vm = self.compiled = None
@@ -158,15 +167,24 @@ class AutoCompiler:
         self.noted = False          # the one-time debug note was logged
 
     # ------------------------------------------------------------------ lookup
-    def entry(self, system_fn, forward_fn=None, flags=("-O1",)) -> Evaluators:
-        """The record of the structure whose system Function is ``system_fn``."""
+    def entry(self, system_fn, forward_fn=None, flags=("-O1",), native=False) -> Evaluators:
+        """The record of the structure whose system Function is ``system_fn`` (``native``:
+        its library gets the native Newton, with :data:`NATIVE_FLAGS`, if nothing has been
+        built for it yet; the caller vouches that the Jacobian is symmetric)."""
         e = self._entries.get(id(system_fn))
-        if e is None:
+        if e is None or (native and not e.native and e.state == "counting" and
+                         e.compiled is None):
             with self._lock:
                 e = self._entries.get(id(system_fn))
+                if native:
+                    from .native import native_applies
+                    native = native_applies(system_fn)
                 if e is None:
-                    e = self._entries[id(system_fn)] = Evaluators(system_fn, forward_fn,
-                                                                  flags)
+                    e = self._entries[id(system_fn)] = Evaluators(
+                        system_fn, forward_fn, NATIVE_FLAGS if native else flags, native)
+                elif native and not e.native and e.state == "counting" and \
+                        e.compiled is None:     # nothing built yet: build it with Newton
+                    e.native, e.flags = True, NATIVE_FLAGS
         return e
 
     def mapped(self, fn, n):
@@ -184,13 +202,15 @@ class AutoCompiler:
         return hit[1]
 
     def evaluators(self, system_fn, forward_fn, compiled="auto", *, weight=1,
-                   flags=("-O1",)):
+                   flags=("-O1",), native=False):
         """(system, forward) as functions of numpy arrays returning dense numpy arrays:
         ``compiled`` "auto" (count ``weight`` solves, build in the background at the
         threshold, switch when ready), True (compile now, blocking; the virtual machine with
         a RuntimeWarning if that fails) or False (casadi's virtual machine).  ``flags``: the
-        compiler's, fixed by the first call for a structure."""
-        e = self._entries.get(id(system_fn)) or self.entry(system_fn, forward_fn, flags)
+        compiler's, fixed by the first call for a structure; ``native``: see
+        :meth:`entry`."""
+        e = self._entries.get(id(system_fn)) or self.entry(system_fn, forward_fn, flags,
+                                                           native)
         if compiled == "auto":
             ready = e.ready
             if ready is not None:
@@ -221,8 +241,17 @@ class AutoCompiler:
             fwd = self._forward.get(key) or CompiledFunction(
                 e.forward_fn, flags=e.flags, cache_dir=self.cache_dir)
             self._forward[key] = fwd
-            e.compiled = (CompiledFunction(e.system_fn, flags=e.flags,
-                                           cache_dir=self.cache_dir), fwd)
+            if e.native:
+                from .compiler import compile_library
+                from .native import NativeNewton, library_parts
+                also, extra = library_parts(e.system_fn)
+                lib = compile_library(e.system_fn, flags=e.flags, cache_dir=self.cache_dir,
+                                      also=also, extra=extra)
+                e.newton = NativeNewton(e.system_fn, library=lib)
+                e.compiled = (CompiledFunction(e.system_fn, library=lib), fwd)
+            else:
+                e.compiled = (CompiledFunction(e.system_fn, flags=e.flags,
+                                               cache_dir=self.cache_dir), fwd)
         except (RuntimeError, OSError) as exc:
             e.state, e.message = "compile failed", str(exc)     # warned once, not retried
             warnings.warn(f"compiled=True: cannot compile the model ({exc}); using "
@@ -280,7 +309,8 @@ class AutoCompiler:
                                                       if env.get("PYTHONPATH") else []))
         proc = subprocess.Popen(
             [sys.executable, "-m", "modten_design.codegen.build", "--cache-dir", folder,
-             "--max-source", str(MAX_SOURCE), "--flags=" + " ".join(e.flags), *inputs],
+             "--max-source", str(MAX_SOURCE), "--flags=" + " ".join(e.flags),
+             *(["--native"] if e.native else []), *inputs],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
             env=env, start_new_session=True, close_fds=True)
         build = _Build(proc, folder, inputs)
@@ -319,6 +349,9 @@ class AutoCompiler:
                 from .functions import CompiledFunction
                 libs = report["libraries"]
                 kkt = CompiledFunction(e.system_fn, library=libs[0])
+                if e.native:
+                    from .native import NativeNewton
+                    e.newton = NativeNewton(e.system_fn, library=libs[0])
                 key = (id(e.forward_fn), e.flags)
                 fwd = self._forward.get(key) or CompiledFunction(e.forward_fn,
                                                                  library=libs[1])

@@ -49,6 +49,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cache-dir", required=True)
     ap.add_argument("--max-source", type=int, default=0, help="refuse larger C sources")
     ap.add_argument("--flags", default="-O1", help="compiler flags, space-separated")
+    ap.add_argument("--native", action="store_true",
+                    help="the first Function's library also holds the native Newton")
     ap.add_argument("inputs", nargs="+", help="casadi Functions saved with Function.save")
     args = ap.parse_args(argv)
     with contextlib.suppress(OSError, AttributeError):
@@ -69,9 +71,14 @@ def main(argv=None) -> int:
         if args.max_source and len(c_source(fns[0])) > args.max_source:
             report = {"status": "too large", "message": "C source above the auto limit"}
         else:
-            for fn in fns:
+            for i, fn in enumerate(fns):
+                also, extra = (), ""
+                if i == 0 and args.native:
+                    from .native import library_parts
+                    also, extra = library_parts(fn)
                 report["libraries"].append(compile_library(fn, cache_dir=args.cache_dir,
-                                                              flags=tuple(args.flags.split())))
+                                                              flags=tuple(args.flags.split()),
+                                                              also=also, extra=extra))
     except CompilerNotFoundError as exc:
         report = {"status": "no compiler", "message": str(exc)}
     except Exception as exc:            # noqa: BLE001  reported to the parent, not raised

@@ -81,12 +81,33 @@ def check_cache_folder(folder):
                               "user (owner or permissions); set MODTEN_CODEGEN_DIR")
 
 
-def c_source(fn) -> str:
-    """The C source of casadi Function ``fn`` as a string (no files, no chdir: safe in a
-    background thread)."""
+def c_source(fn, *also) -> str:
+    """The C source of casadi Function ``fn`` (and of the Functions ``also``, in one file)
+    as a string (no files, no chdir: safe in a background thread)."""
     cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False, "main": False})
-    cg.add(fn)
+    for f in (fn, *also):
+        cg.add(f)
     return cg.dump()
+
+
+def _cpu_tag(flags) -> str:
+    """For ``-march=native``: this CPU's model and instruction-set flags, so that a cache
+    folder shared between machines never hands one CPU another's native code."""
+    if not any(f.startswith("-march=native") or f.startswith("-mtune=native")
+               for f in flags):
+        return ""
+    import platform
+    tag = platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith(("model name", "flags", "Features")):
+                    tag += "|" + line.split(":", 1)[1].strip()
+                    if line.startswith(("flags", "Features")):
+                        break
+    except OSError:
+        tag += "|" + platform.processor()
+    return f"cpu {tag}\n"
 
 
 def default_codegen_dir() -> str:
@@ -97,8 +118,13 @@ def default_codegen_dir() -> str:
                                                                  "modten_design_codegen")
 
 
-def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str:
+def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0, also=(),
+                    extra="") -> str:
     """Path of the shared library of casadi Function ``fn``, compiled if not cached.
+
+    ``also``: more Functions in the same library; ``extra``: C code appended to the
+    generated source (a driver calling them, see :mod:`.native`).  Both are part of the
+    source, so of the cache key.
 
     The cache key is a hash of the generated C source, the casadi version and the flags;
     the library and its source are ``<cache_dir>/<name>_<hash>.so`` / ``.c``.  The compiler
@@ -124,8 +150,8 @@ def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0) -> str
     os.makedirs(folder, mode=0o700, exist_ok=True)
     check_cache_folder(folder)
     name = fn.name()
-    source = c_source(fn)
-    key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{source}"
+    source = c_source(fn, *also) + extra
+    key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{_cpu_tag(flags)}{source}"
     digest = hashlib.sha1(key.encode()).hexdigest()[:16]
     lib_path = os.path.join(folder, f"{name}_{digest}.so")
     if os.path.exists(lib_path):

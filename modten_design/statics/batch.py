@@ -230,7 +230,7 @@ def _case_arrays(robot, loads_batch, shared):
 def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(), moments=(),
                  contact=True, twist=False, torsion_stiffness=None, planar="auto", tol=1e-10,
                  max_iter=60, max_step=0.5, compiled="auto", warm=True,
-                 fallback=True, options=None) -> ShapeBatch:
+                 fallback=True, options=None, threads=None) -> ShapeBatch:
     """Equilibrium shapes of ``robot`` for many independent load cases at once.
 
     Parameters
@@ -259,6 +259,10 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     options : SolverOptions, optional
         ``twist``, ``torsion_stiffness``, ``planar``, ``tol``, ``max_iter``, ``max_step``
         and ``compiled`` at once (then not as keywords).
+    threads : int, optional
+        Threads for the compiled evaluations (the cases are split between them; each
+        gets at least 32).  Default: the cores this process may use, at most 8; 1 keeps
+        everything in the calling thread.
 
     Returns
     -------
@@ -286,6 +290,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         compiled = options.compiled
     if not (compiled == "auto" or isinstance(compiled, (bool, np.bool_))):
         raise ParameterError(f"compiled must be 'auto', True or False, got {compiled!r}")
+    if threads is not None and (isinstance(threads, bool) or not
+                                isinstance(threads, (int, np.integer)) or threads < 1):
+        raise ParameterError(f"threads must be an integer >= 1 or None, got {threads!r}")
     if planar not in ("auto", True, False):
         raise ParameterError(f"planar must be 'auto', True or False, got {planar!r}")
     shared = Loads(gravity=gravity, tip_force=tip_force, forces=tuple(forces or ()),
@@ -360,7 +367,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
             return cached_function(key, build, cache_dir=reg.cache_dir, min_build_s=0.1)
         return reg.derived(kkt_fn, tag, make)
 
-    step_fn = on_disk("step", lambda: fused_step(kkt_fn, tension)) if symmetric else None
+    native = _native_newton(kkt_fn, model.forward, compiled, B) if symmetric else None
+    step_fn = on_disk("step", lambda: fused_step(kkt_fn, tension)) \
+        if symmetric and native is None else None
     Z = np.zeros((B, nz))
     A = np.zeros((B, nd + nc), bool)
     X = np.concatenate([T, U], axis=1)
@@ -371,7 +380,19 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
     general = np.ones(B, bool)
-    if step_fn is not None:            # fused path: tangent predictor from the neighbour
+    if native is not None:             # the whole Newton in C, case after case
+        res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
+        _, fwd, is_compiled = evaluators(res_fn)
+        for idx, src in waves:
+            has = (src >= 0) & ok[np.maximum(src, 0)]
+            Zs = np.zeros((len(idx), nz))
+            Zs[has] = Z[src[has]]
+            st, i_, r_, Zn = native.solve_batch(Zs, P[idx], tol, lock_iter, max_step,
+                                                threads)
+            good = st == 0
+            Z[idx] = np.where(good[:, None], Zn, Zs)    # a failed case restarts from Zs
+            ok[idx], its[idx], res[idx], general[idx] = good, i_, r_, ~good
+    elif step_fn is not None:          # fused path: tangent predictor from the neighbour
         step, fwd, is_compiled = evaluators(step_fn, SMALL_CHUNK)
         res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
         check = evaluators(res_fn)[0]
@@ -398,7 +419,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         if nd + nc:
             C0 = kkt(Z[gen], P[gen])[1][:, 0, :]
             A[gen] = (Z[gen, nq:] > 0) | (C0 < 0)
-        if step_fn is not None:
+        if step_fn is not None or native is not None:
             waves = [(gen, np.full(len(gen), -1))]
         for idx, src in waves:
             has = (src >= 0) & ok[np.maximum(src, 0)]
@@ -411,7 +432,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     status = np.where(ok, CONVERGED, NOT_CONVERGED)
     alone = np.zeros(B, bool)
     q = Z[:, :nq]
-    out = fwd(q, P)
+    out = fwd(q, P, threads=threads)
     turn = _named_out(fwd, out, "turn", B).transpose(0, 2, 1)     # (B, m, n)
     loaded = T > 0
     if nd:
@@ -445,7 +466,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                 shapes_alone[k] = s
                 status[k], res[k], its[k] = CONVERGED, s.residual, its[k] + s.iterations
         if shapes_alone:
-            out = fwd(Z[:, :nq], P)
+            out = fwd(Z[:, :nq], P, threads=threads)
     converged = status == CONVERGED
     # arrays of the result
     n = model.n
@@ -472,6 +493,24 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                       nit=its, state=Z, planar=is_planar, loads=cases if cases is not None
                       else tuple(T), solved_alone=alone,
                       compiled=is_compiled)
+
+
+def _native_newton(kkt_fn, forward_fn, compiled, B):
+    """The structure's native Newton (:mod:`modten_design.codegen.native`, the library the
+    single solves use too) when it is compiled and built, else None; ``B`` cases count as
+    B solves toward ``compiled="auto"``'s build."""
+    from ..codegen import auto
+    from ..codegen.native import native_applies
+    if not native_applies(kkt_fn):
+        return None
+    reg = auto.registry
+    e = reg.entry(kkt_fn, forward_fn, native=True)
+    if not e.native:
+        return None
+    call = reg.evaluators(kkt_fn, forward_fn, compiled, weight=B, native=True)[0]
+    if e.newton is None or e.compiled is None or call is not e.compiled[0]:
+        return None
+    return e.newton.private()          # buffers of its own: batches in threads are safe
 
 
 def _named_out(fwd, out, name, B):

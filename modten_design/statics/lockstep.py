@@ -15,6 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen import BufferedFunction
+from ..codegen.native import chol_solve_sx
+from ..codegen.parallel import run_parts, split, thread_count
+
 __all__ = ["CHUNK", "SMALL_CHUNK", "BATCH_FLAGS", "MIN_STEP", "MAX_LOCKSTEP_ITER", "Mapped",
            "Lockstep", "cho_solve", "residual_only", "newton", "solve_lockstep", "seed_waves",
            "fused_step", "FusedNewton"]
@@ -51,7 +55,9 @@ class Mapped:
         self.chunk = n = chunk or CHUNK
         self.shapes = [(fn.size1_out(i), fn.size2_out(i) // n) for i in range(fn.n_out())]
 
-    def __call__(self, *inputs):
+    def __call__(self, *inputs, threads=1):
+        """The outputs for the rows of ``inputs``; ``threads`` > 1 splits the blocks over
+        threads when the evaluator is compiled (its twins release the interpreter lock)."""
         n = self.chunk
         b = len(inputs[0])
         pad = -b % n
@@ -61,12 +67,26 @@ class Mapped:
             res = self.call(*[np.ascontiguousarray(x).ravel() for x in inputs])
             return [r.T.reshape(n, cols, rows)[:b] for r, (rows, cols) in zip(res, self.shapes)]
         outs = [np.empty((b + pad, cols, rows)) for rows, cols in self.shapes]
-        for s in range(0, b + pad, n):
-            res = self.call(*[np.ascontiguousarray(x[s:s + n]).ravel() for x in inputs])
-            for o, r, (rows, cols) in zip(outs, res, self.shapes):
-                # (rows, cols·n) column-major blocks -> (n, cols, rows)
-                o[s:s + n] = r.T.reshape(n, cols, rows)
+        blocks = (b + pad) // n
+        threaded = hasattr(self.call, "private") and not isinstance(self.call, BufferedFunction)
+        parts = min(thread_count(threads, b), blocks) if threaded else 1
+        calls = self._twins(parts)
+
+        def work(k, first, last):
+            call = calls[k]
+            for s in range(first * n, last * n, n):
+                res = call(*[np.ascontiguousarray(x[s:s + n]).ravel() for x in inputs])
+                for o, r, (rows, cols) in zip(outs, res, self.shapes):
+                    # (rows, cols·n) column-major blocks -> (n, cols, rows)
+                    o[s:s + n] = r.T.reshape(n, cols, rows)
+        run_parts(work, split(blocks, parts))
         return [o[:b] for o in outs]
+
+    def _twins(self, k):
+        twins = self.__dict__.setdefault("_twin_list", [self.call])
+        while len(twins) < k:
+            twins.append(self.call.private())
+        return twins
 
 
 class Lockstep:
@@ -262,42 +282,6 @@ def seed_waves(X, first=16, factor=4):
 
 
 # =========================================================================== fused path
-def _chol_solve_sx(A, rhs):
-    """A⁻¹ rhs by a Cholesky factorisation written out in casadi expressions (A symmetric
-    positive definite; otherwise NaN from the square root of a negative pivot).  The
-    pivots' reciprocals are formed once: divisions are the slow, serial part."""
-    import casadi as ca
-    n = A.shape[0]
-    Lm = [[None] * n for _ in range(n)]
-    inv = [None] * n
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s = s - Lm[j][k] * Lm[j][k]
-        inv[j] = 1.0 / ca.sqrt(s)
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s = s - Lm[i][k] * Lm[j][k]
-            Lm[i][j] = s * inv[j]
-    cols = []
-    for c in range(rhs.shape[1]):
-        y = [None] * n
-        for i in range(n):
-            s = rhs[i, c]
-            for k in range(i):
-                s = s - Lm[i][k] * y[k]
-            y[i] = s * inv[i]
-        x = [None] * n
-        for i in range(n - 1, -1, -1):
-            s = y[i]
-            for k in range(i + 1, n):
-                s = s - Lm[k][i] * x[k]
-            x[i] = s * inv[i]
-        cols.append(ca.vertcat(*x))
-    return ca.horzcat(*cols)
-
-
 def fused_step(kkt, tension, tangent=True):
     """casadi Function ``step(z, p) -> (F, dz, S)`` of a force-controlled system without
     constraints: residual, Newton step −J⁻¹F and tangent S = dz/dT = −J⁻¹ ∂F/∂T (tension
@@ -310,11 +294,11 @@ def fused_step(kkt, tension, tangent=True):
     except Exception:        # noqa: BLE001  an MX system: the general path
         return None
     if not tangent:
-        X = _chol_solve_sx(0.5 * (J + J.T), F)
+        X = chol_solve_sx(0.5 * (J + J.T), F)
         return ca.Function("KKTstep0", [z, p], [F, -X[:, 0], ca.SX.zeros(1, 1)],
                            {"cse": True})
     G = ca.jacobian(F, p[tension])
-    X = _chol_solve_sx(0.5 * (J + J.T), ca.horzcat(F, G))
+    X = chol_solve_sx(0.5 * (J + J.T), ca.horzcat(F, G))
     return ca.Function("KKTstep", [z, p], [F, -X[:, 0], -X[:, 1:]], {"cse": True})
 
 

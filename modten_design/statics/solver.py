@@ -44,7 +44,7 @@ import numpy as np
 from ..errors import ConvergenceError, ParameterError
 from ..physics import PerObjectCache
 from .loads import LOAD_KEYWORDS, OPTION_KEYWORDS, Loads, SolverOptions
-from .newton import BandedSystem, DenseSystem, newton, solve_active
+from .newton import BandedSystem, DenseSystem, Final, newton, solve_active
 from .planar import planar_axis
 from .shape import Contact, SelfContact, Shape
 
@@ -73,7 +73,7 @@ class Problem:
 
     __slots__ = ("model", "system_fn", "chain", "n", "nq", "nd", "nc", "nz", "names", "mask",
                  "disp_index", "tension_start", "layout", "key", "planar", "sc", "dof",
-                 "turn_safe", "_system", "_entry")
+                 "turn_safe", "native_ok", "_system", "_entry", "_native")
 
     def __init__(self, robot, model, mask, contact, banded, p):
         self.model = model
@@ -85,7 +85,8 @@ class Problem:
         self.planar = model.spec.planar
         self.key = (model.spec, mask, contact)
         self.chain = banded
-        self._system = self._entry = None
+        self._system = self._entry = self._native = None
+        self.native_ok = False
         # rotation angle below which no tendon's span can turn against its side
         alpha = [math.acos(min(1.0, 2 * a * t.radius / (a * a + t.radius ** 2)))
                  for t in robot.tendons for a in
@@ -108,6 +109,8 @@ class Problem:
         c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
         c_g = kref / (0.5 * robot.total_length()) ** 2
         self.sc = np.concatenate([np.full(self.nd, c_t), np.full(self.nc, c_g)])
+        # the whole Newton in C where the Jacobian is a symmetric Hessian (an energy)
+        self.native_ok = self.nz == self.nq and model.has_potential
 
     def evaluators(self, compiled):
         """(system, forward) evaluators (:func:`modten_design.codegen.auto.evaluators`); a
@@ -117,12 +120,26 @@ class Problem:
         e = self._entry
         if e is None:
             from ..codegen.auto import registry
-            e = self._entry = registry.entry(self.system_fn, self.model.forward)
+            e = self._entry = registry.entry(self.system_fn, self.model.forward,
+                                             native=self.native_ok)
         settled = e.ready if compiled == "auto" else (e.compiled if compiled else e.vm)
         if settled is not None:
             return settled
         from ..codegen.auto import evaluators
         return evaluators(self.system_fn, self.model.forward, compiled)
+
+    def native(self, call):
+        """This thread's native Newton (:class:`~modten_design.codegen.native.
+        NativeNewton`) when ``call`` is the compiled system it was built with, else None."""
+        e = self._entry
+        nn = e.newton if e is not None else None
+        if nn is None or e.compiled is None or call is not e.compiled[0]:
+            return None
+        kept = self._native
+        me = threading.get_ident()
+        if kept is None or kept[0] is not nn or kept[1] != me:
+            kept = self._native = (nn, me, nn.private())
+        return kept[2]
 
     def system(self, call):
         """The Newton system on the evaluator ``call`` (kept while ``call`` is the same:
@@ -269,13 +286,12 @@ def solve_shape(robot, loads=None, *, options=None, q0=None, **keywords) -> Shap
     ConvergenceError
         No equilibrium found (with the residual reached); never a false ``converged``.
     """
-    from ..physics import build_model
-
     if loads is None and options is None:
         fast = _fast(robot, keywords)
         if fast is not None:          # a repeated call differing in tension values only
             prob, opts, p, u, tensions = fast
             return _solve(robot, prob, opts, p, u, tensions, {}, [], [], {}, q0)
+    from ..physics import build_model
     loads, opts = _split_keywords(loads, options, keywords)
     rl = loads.resolve(robot)
     tensions, pulls, g, tipf, fl, ml, mu, use_contact = rl
@@ -397,15 +413,13 @@ def _robot_gravity(robot):
 def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
     """Newton, continuation and the result, for a checked problem and packed parameters."""
     model = prob.model
-    kt = None if opts.torsion_stiffness is None else np.array(opts.torsion_stiffness)
     names = prob.names
     mask = prob.mask
     nq, nz, nd, nc = prob.nq, prob.nz, prob.nd, prob.nc
     sys_call, fwd_call = prob.evaluators(opts.compiled)
-    system = prob.system(sys_call)
 
     if isinstance(q0, Shape) and (q0.key is prob.key or q0.key == prob.key):
-        z0 = q0.state.copy()
+        z0 = q0.state
     elif isinstance(q0, Shape):
         z0 = np.zeros(nz)
         z0[:nq] = _convert_q(q0, model, u)
@@ -418,12 +432,20 @@ def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
         z0[:nq] = qa
     else:
         z0 = np.zeros(nz)
+    tol, max_iter, max_step = opts.tol, opts.max_iter, opts.max_step
+    nn = prob.native(sys_call) if prob.native_ok else None
+    if nn is not None:                  # the whole Newton in C (any failure: the loop below)
+        status, its, res, z = nn.solve(z0, p, tol, max_iter, max_step)
+        if status == 0 and not _may_cross(prob, z):
+            return Shape(robot, prob, z, p, res, its, _NO_ACTIVE, fwd_call, None,
+                         Final(again=(sys_call, z, p)))
+    system = prob.system(sys_call)
+    z0 = z0.copy()
     active0 = _NO_ACTIVE if not nd + nc else np.zeros(nd + nc, dtype=bool)
     if nd + nc:
         C0 = sys_call(z0, p)[1].ravel()
         active0 = (z0[nq:] > 0) | (C0 < 0)
 
-    tol, max_iter, max_step = opts.tol, opts.max_iter, opts.max_step
     if nd + nc:
         z, its, res, ok, active, ev = solve_active(system, z0, p, active0, tol, max_iter,
                                                    max_step)
@@ -432,6 +454,7 @@ def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
         active = active0
     total_its = its
     if not ok and opts.continuation:
+        kt = None if opts.torsion_stiffness is None else np.array(opts.torsion_stiffness)
         p0 = model.params(robot, gravity=np.zeros(3), planar_axis=u, torsion_stiffness=kt,
                           friction=mu,
                           forces=[(i, np.zeros(3), pt) for i, _, pt in fl],
