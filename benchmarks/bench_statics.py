@@ -21,7 +21,12 @@ Cases (median wall time per solve, one process, 2-core machine):
 * MuJoCo 3.x on the exported MJCF (ball joints: twist with k_t = k_b, so compared with
   solve_shape(twist=True, torsion_stiffness=k)): Newton on qfrc_smooth with a finite-
   difference Jacobian (mujoco_equilibrium), and damped settling by mj_step.
-Goals: 3D 10-module warm <= 0.5 ms; >= 10x faster than MuJoCo; N = 100 <= 20 ms.
+Goals (the last table printed, and "goals" in the JSON): a warm 3D 10-module solve on the
+default path <= 50 us and >= 100x MuJoCo's static Newton (twist model, interleaved); a batch
+of 1,000 independent 3D 10-module cases <= 10 us a case; a 100-link rod with twist, gravity
+and point wrenches <= 10 ms warm, growth 25 -> 100 reported; a 10,000-sample workspace map
+<= 1 s; a foreground solve loop during a background build within 10 % of the loop without
+it; batch and single solves within 1e-10 m.
 
 OpenBLAS is pinned to one thread (unless OPENBLAS_NUM_THREADS is set): on a busy 2-core
 machine its threads make a 200×200 Cholesky take ~140 ms instead of 0.4 ms.
@@ -317,7 +322,8 @@ def bench_batch(robot, n, repeat, with_mujoco=True):
     per case on the same MJCF (twist model), all in this run."""
     from modten_design.statics import solve_shapes
     T = batch_cases(n)
-    out = {"cases": n}
+    from modten_design.codegen.parallel import available_cores
+    out = {"cases": n, "threads": min(8, available_cores())}
     for tag, kw in (("", {}), ("_twist", dict(twist=True, torsion_stiffness=K))):
         t0 = time.perf_counter()
         first = solve_shapes(robot, T, compiled=True, **kw)       # builds/loads the libraries
@@ -518,6 +524,51 @@ def bench_scale(res, quick):
               f"{w['kind']} {w['measure_mm']:.4g} {w['unit']}, {w['converged']} converged")
 
 
+def goals(res) -> list:
+    """(goal, measured, limit, met) rows of the speed goals from the results ``res``."""
+    rows = []
+
+    def row(name, value, limit, le=True, unit=""):
+        if value is None:
+            return
+        met = value <= limit if le else value >= limit
+        rows.append({"goal": name, "measured": value, "limit": limit,
+                     "comparison": "<=" if le else ">=", "unit": unit, "met": bool(met)})
+    C = res.get("cases", {})
+    if "3d_10_auto" in C:
+        row("warm 3D 10-module solve, default path", 1e3 * C["3d_10_auto"]["warm_ms"], 50.0,
+            unit="us")
+    sp = res.get("speedup_vs_mujoco_newton", {})
+    if "warm_twist_auto" in sp:
+        row("speed-up over MuJoCo static Newton, warm, default path", sp["warm_twist_auto"],
+            100.0, le=False, unit="x")
+    sc = res.get("scale", {})
+    ba = sc.get("batch_1000")
+    if ba:
+        row("batch of 1,000 3D 10-module cases", ba["batch_us_per_case"], 10.0, unit="us/case")
+        row("batch vs single solves (tip)", max(ba["max_tip_difference_to_single_m"],
+                                                ba["max_tip_difference_to_single_m_twist"]),
+            1e-10, unit="m")
+    ch = res.get("chains", {})
+    if "rod_100_twist" in ch:
+        row("100-link rod, twist, gravity, wrenches (warm)", ch["rod_100_twist"]["warm_ms"],
+            10.0, unit="ms")
+    ws = sc.get("workspace_10000")
+    if ws:
+        row("workspace map, 10,000 samples", max(w["s"] for w in ws.values()), 1.0, unit="s")
+    bb = sc.get("background_build")
+    if bb and bb.get("paired_ratio_running_over_paused"):
+        row("foreground solves during a background build", bb[
+            "paired_ratio_running_over_paused"], 1.10, unit="x of without")
+    print(f"\n{'goal':<56} {'measured':>12} {'limit':>14} {'met':>4}")
+    for r in rows:
+        v = r["measured"]
+        txt = f"{v:.3g}" if abs(v) < 1e-3 or abs(v) >= 1e4 else f"{v:.3f}"
+        print(f"{r['goal']:<56} {txt:>12} {r['comparison'] + ' ' + format(r['limit'], 'g'):>9}"
+              f" {r['unit']:<4} {'yes' if r['met'] else 'NO':>4}")
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, no N = 100")
@@ -531,6 +582,7 @@ def main(argv=None):
         res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                            "load_average": os.getloadavg()}}
         bench_scale(res, args.quick)
+        res["goals"] = goals(res)
         out = Path(args.output).with_name("statics_scale.json")
         out.write_text(json.dumps(res, indent=2) + "\n")
         print(f"wrote {out}")
@@ -637,6 +689,7 @@ def main(argv=None):
               f"the background build ({sw['state']}; a quick load if already in the disk "
               "cache)")
     bench_scale(res, args.quick)
+    res["goals"] = goals(res)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=2) + "\n")

@@ -34,8 +34,8 @@ from ..errors import ConvergenceError, ParameterError
 from ..units import MM
 from .loads import Loads
 from .lockstep import (BATCH_FLAGS, CHUNK, MAX_LOCKSTEP_ITER, SMALL_CHUNK, FusedNewton,
-                       Lockstep, Mapped, fused_step, residual_only, seed_waves,
-                       solve_lockstep)
+                       Lockstep, Mapped, affine_starts, fused_step, residual_only,
+                       seed_waves, solve_lockstep)
 
 __all__ = ["ShapeBatch", "solve_shapes"]
 
@@ -94,7 +94,7 @@ class ShapeBatch:
     def frames(self) -> np.ndarray:
         """(B, n, 4, 4): each segment's lower-face frame (made on first use)."""
         if self._frames is None:
-            R, lower = self._frame_parts
+            R, lower = self._frame_parts()
             B, n = lower.shape[:2]
             f = np.zeros((B, n, 4, 4))
             f[:, :, :3, :3] = R
@@ -346,10 +346,12 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     symmetric = nd + nc == 0 and model.has_potential and not model.spec.friction
     from ..codegen import CompiledFunction, auto
     reg = auto.registry
-    mf = reg.mapped(model.forward, CHUNK)
+    # the forward outputs a batch reports (frames are made on first use, from the full map)
+    lean = reg.derived(model.forward, "batch outputs", lambda: _lean_forward(model.forward))
 
-    def evaluators(fn, chunk=CHUNK):
+    def evaluators(fn, chunk=CHUNK, forward=lean):
         """(mapped fn, mapped forward) through the auto machinery; B cases count B."""
+        mf = reg.mapped(forward, CHUNK)
         mfn = reg.mapped(fn, chunk)
         cs, cf = auto.evaluators(mfn, mf, compiled, weight=B, flags=BATCH_FLAGS)
         return Mapped(cs, mfn, chunk), Mapped(cf, mf), isinstance(cs, CompiledFunction)
@@ -375,7 +377,10 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     X = np.concatenate([T, U], axis=1)
     span = X.max(axis=0) - X.min(axis=0)
     X = X[:, span > 0] / span[span > 0]
-    waves = seed_waves(X) if warm else [(np.arange(B), np.full(B, -1))]
+    if not warm:
+        waves = [(np.arange(B), np.full(B, -1))]
+    else:                               # the native path predicts from d + 1 neighbours
+        waves = seed_waves(X, neighbours=X.shape[1] + 1 if native is not None else 1)
     ok = np.zeros(B, bool)
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
@@ -383,10 +388,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     if native is not None:             # the whole Newton in C, case after case
         res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
         _, fwd, is_compiled = evaluators(res_fn)
-        for idx, src in waves:
-            has = (src >= 0) & ok[np.maximum(src, 0)]
-            Zs = np.zeros((len(idx), nz))
-            Zs[has] = Z[src[has]]
+        for idx, nbrs in waves:
+            Zs = affine_starts(X, Z, ok, idx, nbrs.reshape(len(idx), -1))
             st, i_, r_, Zn = native.solve_batch(Zs, P[idx], tol, lock_iter, max_step,
                                                 threads)
             good = st == 0
@@ -471,11 +474,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     # arrays of the result
     n = model.n
     pivots = _named_out(fwd, out, "pivots", B)           # (B, n, 3)
-    lower = _named_out(fwd, out, "lower", B)
     tops = _named_out(fwd, out, "top", B)
     dirs = _named_out(fwd, out, "dirs", B)
-    rot = out[fwd.fn.index_out("rot")]                    # (B, 3n, 3): columns of R
-    R = rot.reshape(B, n, 3, 3).transpose(0, 1, 3, 2)
     theta = np.arctan2(dirs[..., 1], dirs[..., 0])
     lam = np.arctan2(np.hypot(dirs[..., 0], dirs[..., 1]), dirs[..., 2])
     twist_a = _named_out(fwd, out, "twist", B).reshape(B, -1)[:, :n]
@@ -485,10 +485,21 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         found = np.where(A[:, :nd], np.maximum(Z[:, nq:nq + nd], 0.0), 0.0)
         tensions[:, mask] = found
     bad = ~converged
-    for arr in (theta, lam, twist_a, tip, tops, pivots, R, lower, tensions):
+    for arr in (theta, lam, twist_a, tip, tops, pivots, tensions):
         arr[bad] = np.nan
+    q_final = Z[:, :nq].copy()
+
+    def frames():
+        """(R (B, n, 3, 3), lower (B, n, 3)) from the full forward map (first use)."""
+        mf = reg.mapped(model.forward, CHUNK)
+        full = Mapped(auto.evaluators(mf, mf, compiled, weight=0, flags=BATCH_FLAGS)[1], mf)
+        fo = full(q_final, P, threads=threads)
+        lower = _named_out(full, fo, "lower", B)
+        R = fo[full.fn.index_out("rot")].reshape(B, n, 3, 3).transpose(0, 1, 3, 2).copy()
+        R[bad] = lower[bad] = np.nan
+        return R, lower
     return ShapeBatch(robot_name=robot.name, tendon_names=names, theta=theta, lam=lam,
-                      twist=twist_a, tip=tip, tops=tops, pivots=pivots, frames=(R, lower),
+                      twist=twist_a, tip=tip, tops=tops, pivots=pivots, frames=frames,
                       tensions=tensions, converged=converged, status=status, residual=res,
                       nit=its, state=Z, planar=is_planar, loads=cases if cases is not None
                       else tuple(T), solved_alone=alone,
@@ -511,6 +522,18 @@ def _native_newton(kkt_fn, forward_fn, compiled, B):
     if e.newton is None or e.compiled is None or call is not e.compiled[0]:
         return None
     return e.newton.private()          # buffers of its own: batches in threads are safe
+
+
+def _lean_forward(forward):
+    """The forward map with only the outputs a batch reports at once (no frames, centres of
+    mass or tendon lengths): a third less to evaluate and copy per case."""
+    import casadi as ca
+    names = ("pivots", "top", "tip", "dirs", "turn", "twist")
+    q = ca.SX.sym("q", forward.size1_in(0))
+    p = ca.SX.sym("p", forward.size1_in(1))
+    out = forward(q=q, p=p)
+    return ca.Function("forward_lean", [q, p], [out[k] for k in names], ["q", "p"],
+                       list(names))
 
 
 def _named_out(fwd, out, name, B):

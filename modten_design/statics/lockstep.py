@@ -21,7 +21,7 @@ from ..codegen.parallel import run_parts, split, thread_count
 
 __all__ = ["CHUNK", "SMALL_CHUNK", "BATCH_FLAGS", "MIN_STEP", "MAX_LOCKSTEP_ITER", "Mapped",
            "Lockstep", "cho_solve", "residual_only", "newton", "solve_lockstep", "seed_waves",
-           "fused_step", "FusedNewton"]
+           "affine_starts", "fused_step", "FusedNewton"]
 
 #: Cases per call of the mapped Functions (their compiled libraries are built for it); the
 #: step with tangents serves the small first waves of warm starts, in smaller blocks.
@@ -246,20 +246,23 @@ def solve_lockstep(sys_, Z, P, A, idx, tol, max_iter, max_step):
     return ok_all, its_all, res_all
 
 
-def seed_waves(X, first=16, factor=4):
+def seed_waves(X, first=16, factor=4, neighbours=1):
     """Order of warm starts: (cases, nearest solved case or −1) per wave.  ``X`` (B, d): the
     cases' loads scaled to unit range.  The first wave (cold) is spread over the load space
     (farthest-point sampling from the lightest case), each later wave ``factor`` times larger
-    (a fixed pseudo-random draw), the last all the rest."""
+    (a fixed pseudo-random draw), the last all the rest.  ``neighbours`` k > 1: the k
+    nearest solved cases, nearest first, as (cases, k) arrays (−1 where there is none)."""
+    k = neighbours
     B = len(X)
     if B <= 2 * first:
-        return [(np.arange(B), np.full(B, -1))]
+        none = np.full(B, -1) if k == 1 else np.full((B, k), -1)
+        return [(np.arange(B), none)]
     seeds = [int(np.argmin(np.abs(X).sum(axis=1)))]
     d2 = ((X - X[seeds[0]]) ** 2).sum(axis=1)
     for _ in range(first - 1):
-        k = int(np.argmax(d2))
-        seeds.append(k)
-        d2 = np.minimum(d2, ((X - X[k]) ** 2).sum(axis=1))
+        far = int(np.argmax(d2))
+        seeds.append(far)
+        d2 = np.minimum(d2, ((X - X[far]) ** 2).sum(axis=1))
     seeds = np.array(seeds)
     free = np.ones(B, bool)
     free[seeds] = False
@@ -271,14 +274,57 @@ def seed_waves(X, first=16, factor=4):
         start += size
         size *= factor
     levels.append(rest[start:])
-    waves = [(seeds, np.full(len(seeds), -1))]
+    waves = [(seeds, np.full(len(seeds), -1) if k == 1 else np.full((len(seeds), k), -1))]
     solved = seeds
     from scipy.spatial import cKDTree
     for lev in levels[1:]:
-        near = cKDTree(X[solved]).query(X[lev])[1]
-        waves.append((lev, solved[near]))
+        near = cKDTree(X[solved]).query(X[lev], k=min(k, len(solved)))[1]
+        near = solved[near]
+        if k > 1 and near.ndim == 1:
+            near = near[:, None]
+        if k > 1 and near.shape[1] < k:
+            near = np.concatenate([near, np.full((len(lev), k - near.shape[1]), -1)], axis=1)
+        waves.append((lev, near))
         solved = np.concatenate([solved, lev])
     return waves
+
+
+def affine_starts(X, Z, ok, idx, nb):
+    """Starts for the cases ``idx`` from their solved neighbours ``nb`` ((b, d + 1) indices
+    into X, Z, nearest first, from :func:`seed_waves` with ``k = d + 1``): the affine map
+    z(x) = z₀ + A (x − x₀) through the neighbours, evaluated at the case, a predictor whose
+    error is second order in the distance (as a tangent's) without any derivative.  Where
+    a neighbour did not converge (``ok`` False), the neighbours do not span the load space
+    (X (B, d), scaled) or the case lies far outside them, the nearest converged one's z;
+    zeros where none converged."""
+    d = X.shape[1]
+    b = len(idx)
+    start = np.zeros((b, Z.shape[1]))
+    okn = (nb >= 0) & ok[np.maximum(nb, 0)]
+    first = np.argmax(okn, axis=1)
+    has = okn.any(axis=1)
+    near = nb[np.arange(b), first]
+    start[has] = Z[near[has]]
+    full = okn.all(axis=1) if nb.shape[1] == d + 1 and d else np.zeros(b, bool)
+    if not full.any():
+        return start
+    g = np.nonzero(full)[0]
+    n0 = nb[g, 0]
+    dX = X[nb[g, 1:]] - X[n0][:, None, :]            # (g, d, d): rows = neighbours
+    h = X[idx[g]] - X[n0]                            # (g, d)
+    det = np.abs(np.linalg.det(dX))
+    span = np.prod(np.linalg.norm(dX, axis=2), axis=1)
+    well = det > 1e-3 * np.maximum(span, 1e-300)     # not (nearly) collinear
+    g, dX, h, n0 = g[well], dX[well], h[well], n0[well]
+    if not len(g):
+        return start
+    # z = z₀ + wᵀ ΔZ with ΔXᵀ w = h
+    w = np.linalg.solve(np.transpose(dX, (0, 2, 1)), h[:, :, None])[:, :, 0]
+    inside = np.abs(w).sum(axis=1) <= 3.0            # no far extrapolation
+    g, w, n0 = g[inside], w[inside], n0[inside]
+    dZ = Z[nb[g, 1:]] - Z[n0][:, None, :]
+    start[g] = Z[n0] + np.einsum("bk,bkn->bn", w, dZ)
+    return start
 
 
 # =========================================================================== fused path
