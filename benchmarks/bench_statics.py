@@ -146,8 +146,8 @@ def bench_sweep(robot, n_cases, **kw):
 
 
 def bench_mujoco(robot, repeat):
-    """MuJoCo's static Newton beside ours on the same model, interleaved per repetition so
-    both see the same machine load (the machine is shared)."""
+    """MuJoCo's static Newton beside ours on the same model, interleaved in blocks so both
+    see the same machine load (the machine is shared)."""
     import mujoco
     m = mujoco.MjModel.from_xml_string(robot_to_mjcf(robot, LOADS))
     d = mujoco.MjData(m)
@@ -164,26 +164,32 @@ def bench_mujoco(robot, repeat):
     t = {k: [] for k in ("mj_warm", "mj_cold", "vm_warm", "vm_cold", "cc_warm", "cc_cold",
                          "auto_warm", "auto_cold")}
     its = 0
-    for i in range(repeat):
-        ctrl = [loads(i).get(tn.name, 0.0) for tn in robot.tendons]
-        t0 = time.perf_counter()
-        d.qpos[:] = q_eq
-        d.ctrl[:] = ctrl
-        mujoco_equilibrium(m, d)
-        t["mj_warm"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        mujoco.mj_resetData(m, d)
-        d.ctrl[:] = ctrl
-        _, its, _ = mujoco_equilibrium(m, d)
-        t["mj_cold"].append(time.perf_counter() - t0)
-        order = ((False, "vm"), (True, "cc"), ("auto", "auto"))
-        for c, tag in order[i % 3:] + order[:i % 3]:    # rotated: no order advantage
-            t0 = time.perf_counter()
-            solve_shape(robot, tensions=loads(i), q0=ref[c], compiled=c, **kw)
-            t[f"{tag}_warm"].append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            solve_shape(robot, tensions=loads(i), compiled=c, **kw)
-            t[f"{tag}_cold"].append(time.perf_counter() - t0)
+    # Blocks of BLOCK solves of one kind, the kinds in turn (rotated): every kind sees the
+    # same machine load, and each runs as it does in use, in a loop of its own (one solve
+    # after another of another engine would evict the caches a 20 µs solve lives in)
+    BLOCK = 10
+    order = [("mj", None), ("vm", False), ("cc", True), ("auto", "auto")]
+    for r in range(max(1, repeat // BLOCK)):
+        for tag, c in order[r % 4:] + order[:r % 4]:
+            for kind in ("warm", "cold"):
+                for j in range(BLOCK):
+                    i = r * BLOCK + j
+                    if tag == "mj":
+                        ctrl = [loads(i).get(tn.name, 0.0) for tn in robot.tendons]
+                        t0 = time.perf_counter()
+                        if kind == "warm":
+                            d.qpos[:] = q_eq
+                        else:
+                            mujoco.mj_resetData(m, d)
+                        d.ctrl[:] = ctrl
+                        _, k_its, _ = mujoco_equilibrium(m, d)
+                        if kind == "cold":
+                            its = k_its
+                    else:
+                        t0 = time.perf_counter()
+                        solve_shape(robot, tensions=loads(i),
+                                    q0=ref[c] if kind == "warm" else None, compiled=c, **kw)
+                    t[f"{tag}_{kind}"].append(time.perf_counter() - t0)
     med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
     # accuracy against our twist model
     mujoco.mj_resetDataKeyframe(m, d, 0)

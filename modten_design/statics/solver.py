@@ -64,6 +64,7 @@ _NO_ACTIVE = np.zeros(0, dtype=bool)
 _NO_ACTIVE.setflags(write=False)
 _DEFAULT_OPTIONS = SolverOptions()
 _OPTIONS: dict = {}                 # keyword tuple -> SolverOptions (loops repeat them)
+_F64 = np.float64                   # numpy's float, as common in tension loops as float
 
 
 class Problem:
@@ -271,9 +272,13 @@ def solve_shape(robot, loads=None, *, options=None, q0=None, **keywords) -> Shap
         or slowing a solve, :mod:`modten_design.codegen.auto`) and later solves switch to it
         when it is ready (seconds; a quick load when the library is in the disk cache);
         without a working compiler it stays on the virtual machine silently (one debug
-        log record).  Very large systems (≳ 40 modules) are not auto-compiled.  A warm
-        10-module 3D solve takes ~0.06 ms compiled against ~0.15 ms on the virtual
-        machine (CPU time, benchmarks/bench_statics.py).
+        log record).  Very large systems (≳ 40 modules) are not auto-compiled.  Where the
+        tendons are force-controlled and the loads have a potential (no contact, moments or
+        friction), the compiled library also runs the whole Newton iteration in C
+        (:mod:`modten_design.codegen.native`; a point where the Hessian is not positive
+        definite hands the solve back to the Newton here).  A warm 10-module 3D solve takes
+        ~0.015 ms compiled against ~0.12 ms on the virtual machine
+        (benchmarks/bench_statics.py).
     Returns
     -------
     Shape
@@ -354,7 +359,7 @@ def _plan_key(keywords):
     if len(keywords) == 1:
         return (tuple(tens), ())
     key = (tuple(tens), tuple([(k, type(v), v) if type(v) is not np.ndarray else
-                               (k, v.dtype.str, v.shape, v.tobytes())
+                               (k, v.dtype, v.shape, v.tobytes())
                                for k, v in keywords.items() if k != "tensions"]))
     try:
         hash(key)
@@ -389,16 +394,18 @@ def _fast(robot, keywords):
     key = _plan_key(keywords)
     if key is None:
         return None
-    plan = _ROBOTS.of(robot).get("plans", {}).get(key)
+    plans = _ROBOTS.of(robot).get("plans")
+    plan = plans.get(key) if plans is not None else None
     if plan is None:
         return None
     prob, opts, p0, idx, pattern, u = plan
     tens = keywords["tensions"]
     vals = list(tens.values())
     for v in vals:
-        if type(v) is not float or not 0.0 <= v < math.inf:
+        tv = type(v)
+        if (tv is not float and tv is not _F64) or not 0.0 <= v < math.inf:
             return None
-    if tuple(v > 0 for v in vals) != pattern:     # another planar decision, perhaps
+    if tuple([v > 0 for v in vals]) != pattern:   # another planar decision, perhaps
         return None
     p = p0.copy()
     for i, v in zip(idx, vals):
