@@ -41,7 +41,9 @@ MAX_SOURCE = 3_000_000
 
 #: Compiler flags of a library with the native Newton (:mod:`.native`): the whole solve
 #: runs in it, so it is worth optimising (the disk cache keys native code by the CPU).
-NATIVE_FLAGS = ("-O3", "-march=native")
+#: No contraction into fused multiply-adds: the residual rounds as on casadi's virtual
+#: machine, which matters where a solve sits at its rounding floor (a joint folded ~90°).
+NATIVE_FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
 
 _POLL_S = 0.02          # a solve looks at a running build at most this often
 _log = logging.getLogger(__name__)

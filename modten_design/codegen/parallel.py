@@ -13,8 +13,8 @@ __all__ = ["available_cores", "thread_count", "split", "run_parts"]
 
 _POOL = None
 _POOL_LOCK = threading.Lock()
-#: Rows below which a batch stays in one thread (starting the parts costs ~50 µs).
-MIN_ROWS_PER_THREAD = 32
+#: Rows a thread gets at least (handing a part to the pool costs ~50 µs, a row ~10 µs).
+MIN_ROWS_PER_THREAD = 16
 
 
 def available_cores() -> int:

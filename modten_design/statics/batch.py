@@ -87,7 +87,7 @@ class ShapeBatch:
         self._frame_parts, self._frames = frames, None
         self.tensions = tensions
         self.converged, self.status, self.residual, self.nit = converged, status, residual, nit
-        self.state, self.planar, self.loads = state, planar, loads
+        self.state, self.planar, self._loads = state, planar, loads
         self.solved_alone, self.compiled = solved_alone, compiled
 
     @property
@@ -102,6 +102,13 @@ class ShapeBatch:
             f[:, :, 3, 3] = 1.0
             self._frames = f
         return self._frames
+
+    @property
+    def loads(self) -> tuple:
+        """The cases as given (an array's rows, made on first use)."""
+        if isinstance(self._loads, np.ndarray):
+            self._loads = tuple(self._loads)
+        return self._loads
 
     @property
     def success(self) -> bool:
@@ -261,7 +268,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         and ``compiled`` at once (then not as keywords).
     threads : int, optional
         Threads for the compiled evaluations (the cases are split between them; each
-        gets at least 32).  Default: the cores this process may use, at most 8; 1 keeps
+        gets at least 16).  Default: the cores this process may use, at most 8; 1 keeps
         everything in the calling thread.
 
     Returns
@@ -338,11 +345,13 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     P[:, L["pull"]] = U
     sysd = model.system(tuple(bool(b) for b in mask), res_l.contact)
     nq, nd, nc, nz = model.q_size, sysd["nd"], sysd["nc"], sysd["nz"]
-    kref = float(np.median(p0[L["k_bend"]]))
-    rt = [t.radius for j, t in enumerate(robot.tendons) if mask[j]]
-    c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
-    c_g = kref / (0.5 * robot.total_length()) ** 2
-    sc = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
+    sc = np.zeros(0)
+    if nd + nc:                         # constraint rows scaled to N, as in solve_shape
+        kref = float(np.median(p0[L["k_bend"]]))
+        rt = [t.radius for j, t in enumerate(robot.tendons) if mask[j]]
+        c_t = kref / float(np.median(rt)) ** 2 if rt else 1.0
+        c_g = kref / (0.5 * robot.total_length()) ** 2
+        sc = np.concatenate([np.full(nd, c_t), np.full(nc, c_g)])
     symmetric = nd + nc == 0 and model.has_potential and not model.spec.friction
     from ..codegen import CompiledFunction, auto
     reg = auto.registry
@@ -502,7 +511,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                       twist=twist_a, tip=tip, tops=tops, pivots=pivots, frames=frames,
                       tensions=tensions, converged=converged, status=status, residual=res,
                       nit=its, state=Z, planar=is_planar, loads=cases if cases is not None
-                      else tuple(T), solved_alone=alone,
+                      else T, solved_alone=alone,
                       compiled=is_compiled)
 
 

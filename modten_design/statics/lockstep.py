@@ -31,8 +31,9 @@ SMALL_CHUNK = 16
 #: ``solve_shape`` alone (continuation): a case that needs more rarely converges in lockstep.
 MIN_STEP = 1e-4
 MAX_LOCKSTEP_ITER = 25
-#: Compiler flags of the batch libraries: the disk cache is per machine, so native code.
-BATCH_FLAGS = ("-O3", "-march=native")
+#: Compiler flags of the batch libraries: native code (the disk cache keys it by the CPU),
+#: rounding as on casadi's virtual machine (no fused multiply-adds).
+BATCH_FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
 
 def _classify(F, dz, tol, last):
     """Which live cases stop now: (stop, done, general, residual max-norm).  ``done``:
