@@ -179,3 +179,28 @@ def test_solver_options_object():
     assert_agree(batch, shapes)
     with pytest.raises(ParameterError, match="twist"):
         solve_shapes(robot, cases, options=opts, twist=True)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_affine_starts_are_exact_on_an_affine_field_or_the_nearest_case(d):
+    # the predictor through d + 1 solved neighbours reproduces an affine z(x) exactly where
+    # it applies (neighbours spanning the space, no far extrapolation), else takes the
+    # nearest converged neighbour; a neighbour that did not converge is never used
+    from modten_design.statics.lockstep import affine_starts, seed_waves
+    rng = np.random.default_rng(d)
+    X = rng.uniform(0, 1, (600, d))
+    Z = X @ rng.normal(size=(d, 7)) + rng.normal(size=7)
+    ok = rng.random(600) > 0.1
+    exact_share = []
+    for idx, nb in seed_waves(X, neighbours=d + 1)[1:]:
+        assert nb.shape == (len(idx), d + 1)
+        start = affine_starts(X, Z, ok, idx, nb)
+        exact = np.abs(start - Z[idx]).max(axis=1) < 1e-9
+        okn = ok[nb]
+        first = nb[np.arange(len(idx)), np.argmax(okn, axis=1)]
+        nearest = np.abs(start - Z[first]).max(axis=1) == 0
+        none = ~okn.any(axis=1)
+        assert (exact | nearest | (none & (start == 0).all(axis=1))).all()
+        assert not (exact & ~okn.all(axis=1) & ~nearest).any()
+        exact_share.append(exact.mean())
+    assert min(exact_share) > 0.3          # most cases: 10 % of the neighbours failed here

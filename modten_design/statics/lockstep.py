@@ -259,16 +259,20 @@ def seed_waves(X, first=16, factor=4, neighbours=1):
         none = np.full(B, -1) if k == 1 else np.full((B, k), -1)
         return [(np.arange(B), none)]
     seeds = [int(np.argmin(np.abs(X).sum(axis=1)))]
-    d2 = ((X - X[seeds[0]]) ** 2).sum(axis=1)
+    diff = X - X[seeds[0]]
+    d2 = np.einsum("ij,ij->i", diff, diff)
     for _ in range(first - 1):
         far = int(np.argmax(d2))
         seeds.append(far)
-        d2 = np.minimum(d2, ((X - X[far]) ** 2).sum(axis=1))
+        np.subtract(X, X[far], out=diff)
+        np.minimum(d2, np.einsum("ij,ij->i", diff, diff), out=d2)
     seeds = np.array(seeds)
     free = np.ones(B, bool)
     free[seeds] = False
     rest = np.nonzero(free)[0]
-    rest = rest[np.random.default_rng(0).permutation(len(rest))]
+    # a fixed pseudo-random order (Knuth's multiplicative hash: no generator to seed)
+    rest = rest[np.argsort((rest.astype(np.uint64) * np.uint64(2654435761)) %
+                           np.uint64(1 << 32), kind="stable")]
     levels, start, size = [seeds], 0, first * (factor - 1)
     while start + size < len(rest) // 2:
         levels.append(rest[start:start + size])
@@ -313,14 +317,24 @@ def affine_starts(X, Z, ok, idx, nb):
     n0 = nb[g, 0]
     dX = X[nb[g, 1:]] - X[n0][:, None, :]            # (g, d, d): rows = neighbours
     h = X[idx[g]] - X[n0]                            # (g, d)
-    det = np.abs(np.linalg.det(dX))
-    span = np.prod(np.linalg.norm(dX, axis=2), axis=1)
-    well = det > 1e-3 * np.maximum(span, 1e-300)     # not (nearly) collinear
-    g, dX, h, n0 = g[well], dX[well], h[well], n0[well]
+    if d == 2:                      # the common case (two tendons varied): closed form
+        a, b_, c, e = dX[:, 0, 0], dX[:, 0, 1], dX[:, 1, 0], dX[:, 1, 1]
+        det = a * e - b_ * c
+        span = np.hypot(a, b_) * np.hypot(c, e)
+    else:
+        det = np.linalg.det(dX)
+        span = np.prod(np.linalg.norm(dX, axis=2), axis=1)
+    well = np.abs(det) > 1e-3 * np.maximum(span, 1e-300)     # not (nearly) collinear
+    g, dX, h, n0, det = g[well], dX[well], h[well], n0[well], det[well]
     if not len(g):
         return start
     # z = z₀ + wᵀ ΔZ with ΔXᵀ w = h
-    w = np.linalg.solve(np.transpose(dX, (0, 2, 1)), h[:, :, None])[:, :, 0]
+    if d == 2:
+        a, b_, c, e = dX[:, 0, 0], dX[:, 0, 1], dX[:, 1, 0], dX[:, 1, 1]
+        w = np.column_stack([(e * h[:, 0] - c * h[:, 1]) / det,
+                             (a * h[:, 1] - b_ * h[:, 0]) / det])
+    else:
+        w = np.linalg.solve(np.transpose(dX, (0, 2, 1)), h[:, :, None])[:, :, 0]
     inside = np.abs(w).sum(axis=1) <= 3.0            # no far extrapolation
     g, w, n0 = g[inside], w[inside], n0[inside]
     dZ = Z[nb[g, 1:]] - Z[n0][:, None, :]
