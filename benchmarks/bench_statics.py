@@ -167,7 +167,7 @@ def bench_mujoco(robot, repeat):
     # Blocks of BLOCK solves of one kind, the kinds in turn (rotated): every kind sees the
     # same machine load, and each runs as it does in use, in a loop of its own (one solve
     # after another of another engine would evict the caches a 20 µs solve lives in)
-    BLOCK = 10
+    BLOCK = 25
     order = [("mj", None), ("vm", False), ("cc", True), ("auto", "auto")]
     for r in range(max(1, repeat // BLOCK)):
         for tag, c in order[r % 4:] + order[:r % 4]:

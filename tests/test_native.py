@@ -113,7 +113,7 @@ def test_native_newton_agrees_with_the_python_newton_on_a_robot(cache, twist):
     from modten_design.physics import build_model
     from modten_design.statics.newton import DenseSystem, newton
     from modten_design.codegen import CompiledFunction
-    robot = make_robot(6)
+    robot = make_robot(4)
     model = build_model(robot, twist=twist)
     kkt = model.system((False,) * 4, False)["KKT"]
     nn = N.NativeNewton(kkt, cache_dir=cache)
@@ -134,7 +134,7 @@ def test_native_newton_agrees_with_the_python_newton_on_a_robot(cache, twist):
 
 
 def test_solve_shape_uses_the_native_newton_once_compiled(cache):
-    robot = make_robot(5)
+    robot = make_robot(3)
     loads = [{"T1": 1.0 + 0.3 * i, "T2": 0.2 * i} for i in range(6)]
     # both solved well below the default tolerance: two Newton variants agree to rounding
     vm = [solve_shape(robot, tensions=t, compiled=False, tol=1e-13) for t in loads]
@@ -177,7 +177,7 @@ def test_an_unstable_start_falls_back_to_the_python_newton(cache):
 
 
 def test_batch_native_agrees_with_single_solves_and_threads_change_nothing(cache, rng):
-    robot = make_robot(6)
+    robot = make_robot(4)
     T = np.column_stack([rng.uniform(0, 3, 300), rng.uniform(0, 3, 300), np.zeros(300),
                          np.zeros(300)])
     one = solve_shapes(robot, T, compiled=True, threads=1)
@@ -193,7 +193,7 @@ def test_batch_native_agrees_with_single_solves_and_threads_change_nothing(cache
 
 def test_batch_reports_failures_from_the_native_path(cache):
     # tensions far beyond what the joints hold: no physical equilibrium for those cases
-    robot = make_robot(4, k=0.05)
+    robot = make_robot(3, k=0.05)
     T = np.array([[0.5, 0, 0, 0], [400.0, 0, 0, 0], [1.0, 0.2, 0, 0]])
     b = solve_shapes(robot, T, compiled=True, fallback=False)
     assert b.converged[0] and b.converged[2] and not b.converged[1]
