@@ -227,6 +227,21 @@ def test_banded_long_chain_gives_the_dense_shape(n, twist, tendons, planar):
     np.testing.assert_allclose(warm.q, banded.q, rtol=0, atol=1e-10)
 
 
+def test_weighted_line_search_of_long_chains_takes_fewer_steps(monkeypatch):
+    # a long twisting rod from straight under gravity and world-fixed wrenches: rows of
+    # very different scale; the merit weighted by the inverse Jacobian diagonal accepts
+    # the Newton steps the plain ½‖F‖² keeps halving, and the equilibrium is the same
+    from modten_design.statics.newton import BandedSystem
+    n = 60
+    robot = rod(n)
+    kw = dict(wrenches(n), twist=True, linear_solver="banded", compiled=False)
+    weighted = solve_shape(robot, **kw)
+    monkeypatch.setattr(BandedSystem, "merit_weights", None)
+    plain = solve_shape(robot, **kw)
+    assert weighted.iterations < plain.iterations
+    np.testing.assert_allclose(weighted.q, plain.q, rtol=0, atol=1e-10)
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 9), dof=st.sampled_from([1, 2, 3]))
 def test_banded_linear_solve_equals_the_dense_one(seed, n, dof):

@@ -68,7 +68,7 @@ class ShapeBatch:
     residual : (B,) float
         Max-norm of the final residual (N·m, N).
     nit : (B,) int
-        Newton iterations of each case.
+        Newton iterations of each case (chord steps on one factorisation included).
     state : (B, nz)
         The solver's unknowns (for warm starts of ``solve_shape`` through ``q0``).
     planar : bool

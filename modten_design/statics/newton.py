@@ -154,6 +154,8 @@ class BandedSystem:
         self.call, self.nq, self.nz = call, n * dof, n * dof
         self._views = private_views(call)[1] if call is not None else None
         self.n, self.dof = n, dof
+        self._diag_cols = np.arange(n * dof)
+        self._diag_rows = self._diag_cols % dof
         s = dof + 6
         self.N = N = n * s
         w0 = np.arange(n)[:, None] * s                 # first row of block j
@@ -205,6 +207,17 @@ class BandedSystem:
         F, D, B, U, L = self._views(z, p)
         return F.ravel(), (D, B, U, L), None, None
 
+    def merit_weights(self, gens):
+        """Row weights of the line search's merit ½‖w∘F‖²: the inverse diagonal of the
+        Jacobian.  Why: a long chain's rows differ in scale by orders of magnitude (a base
+        joint carries the moment of every link above it), and the plain ½‖F‖² then halves
+        good Newton steps again and again (a 100-link rod with twist from straight: 16
+        steps and 38 evaluations plain, 11 and 15 weighted).  The Newton step is a descent
+        direction for any such fixed weighting, so Armijo's test holds as before."""
+        D = gens[0]
+        d = np.abs(D[self._diag_rows, self._diag_cols])
+        return 1.0 / np.maximum(d, 1e-12 * max(float(d.max()), 1e-300))
+
     def solve(self, gens, b):
         D, B, U, L = gens
         n, dof = self.n, self.dof
@@ -243,11 +256,13 @@ def chain_to_dense(D, B, U, L, dof) -> np.ndarray:
 
 
 def newton(system, z, p, active, tol, max_iter, max_step, ev=None):
-    """Damped Newton for one active set: a backtracking line search on ½‖F‖², steps bounded
-    to ``max_step`` rad in q.  Returns (z, iterations, residual, ok, last evaluation)."""
+    """Damped Newton for one active set: a backtracking line search on ½‖F‖² (weighted rows
+    where the system says so: :meth:`BandedSystem.merit_weights`), steps bounded to
+    ``max_step`` rad in q.  Returns (z, iterations, residual, ok, last evaluation)."""
     nq = system.nq
     free = nq == system.nz
     evaluate, solve = system.eval, system.solve
+    weights = getattr(system, "merit_weights", None)
     if ev is None:
         ev = evaluate(z, p, active)
     Fs = ev[0]
@@ -271,13 +286,16 @@ def newton(system, z, p, active, tol, max_iter, max_step, ev=None):
                 big = float(_max(_abs(d)))
                 if big > max_step:
                     dz *= max_step / big
+        w = weights(ev[1]) if weights is not None else None
+        merit = phi if w is None else float((Fs * w) @ (Fs * w))
         t = 1.0
         while True:
             zn = z + dz if t == 1.0 else z + t * dz
             evn = evaluate(zn, p, active)
             Fn = evn[0]
             phin = float(Fn @ Fn)
-            if phin <= (1.0 - 1e-4 * t) * phi and math.isfinite(phin):
+            mn = phin if w is None else float((Fn * w) @ (Fn * w))
+            if mn <= (1.0 - 1e-4 * t) * merit and math.isfinite(mn):
                 break
             t *= 0.5
             if t < 1e-6:

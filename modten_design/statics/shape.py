@@ -75,7 +75,8 @@ class Shape:
     message : str
         How the solve ended.
     nit : int
-        Newton iterations (all continuation steps together); ``iterations`` is the same.
+        Newton iterations (all continuation steps together; on the compiled path the
+        chord steps that reuse one factorisation count too); ``iterations`` is the same.
     residual : float
         Max-norm of the final residual (N·m for equilibrium rows, N for complementarity).
     theta, lam : ndarray (n,)
