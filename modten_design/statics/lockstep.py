@@ -78,15 +78,21 @@ class Mapped:
             for s in range(first * n, last * n, n):
                 res = call(*[np.ascontiguousarray(x[s:s + n]).ravel() for x in inputs])
                 for o, r, (rows, cols) in zip(outs, res, self.shapes):
-                    # (rows, cols·n) column-major blocks -> (n, cols, rows)
+                    # (rows, cols·n) column-major blocks -> (n, cols, rows), one copy
                     o[s:s + n] = r.T.reshape(n, cols, rows)
         run_parts(work, split(blocks, parts))
         return [o[:b] for o in outs]
 
     def _twins(self, k):
-        twins = self.__dict__.setdefault("_twin_list", [self.call])
+        """k evaluations for the parts of a call: zero-copy ``views`` of private twins
+        (each thread its own buffers; the outputs are copied out at once), or the shared
+        evaluator itself where it has none."""
+        twins = self.__dict__.get("_twin_list")
+        if twins is None:
+            private = getattr(self.call, "private", None)
+            twins = self._twin_list = [] if private is not None else [self.call]
         while len(twins) < k:
-            twins.append(self.call.private())
+            twins.append(self.call.private().views)
         return twins
 
 
