@@ -444,7 +444,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     status = np.where(ok, CONVERGED, NOT_CONVERGED)
     alone = np.zeros(B, bool)
     q = Z[:, :nq]
-    out = fwd(q, P, threads=threads)
+    # the forward map in this thread: its blocks are short C calls between numpy copies,
+    # and threads taking turns at the interpreter lock made it slower, not faster
+    out = fwd(q, P)
     turn = _named_out(fwd, out, "turn", B).transpose(0, 2, 1)     # (B, m, n)
     loaded = T > 0
     if nd:
@@ -478,7 +480,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                 shapes_alone[k] = s
                 status[k], res[k], its[k] = CONVERGED, s.residual, its[k] + s.iterations
         if shapes_alone:
-            out = fwd(Z[:, :nq], P, threads=threads)
+            out = fwd(Z[:, :nq], P)
     converged = status == CONVERGED
     # arrays of the result
     n = model.n
@@ -502,7 +504,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         """(R (B, n, 3, 3), lower (B, n, 3)) from the full forward map (first use)."""
         mf = reg.mapped(model.forward, CHUNK)
         full = Mapped(auto.evaluators(mf, mf, compiled, weight=0, flags=BATCH_FLAGS)[1], mf)
-        fo = full(q_final, P, threads=threads)
+        fo = full(q_final, P)
         lower = _named_out(full, fo, "lower", B)
         R = fo[full.fn.index_out("rot")].reshape(B, n, 3, 3).transpose(0, 1, 3, 2).copy()
         R[bad] = lower[bad] = np.nan
