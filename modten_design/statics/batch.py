@@ -388,8 +388,12 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     X = X[:, span > 0] / span[span > 0]
     if not warm:
         waves = [(np.arange(B), np.full(B, -1))]
-    else:                               # the native path predicts from d + 1 neighbours
-        waves = seed_waves(X, neighbours=X.shape[1] + 1 if native is not None else 1)
+    elif native is not None:            # predicted from d + 1 neighbours; fewer, larger
+        # waves (16, 112, the rest of 1,000: 9.5 against 10.0 µs a case with 16, 48, 192,
+        # the rest; benchmarks/bench_statics.py's batch, interleaved)
+        waves = seed_waves(X, factor=8, neighbours=X.shape[1] + 1)
+    else:
+        waves = seed_waves(X)
     ok = np.zeros(B, bool)
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
