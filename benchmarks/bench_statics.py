@@ -559,6 +559,7 @@ def goals(res) -> list:
     if "rod_100_twist" in ch:
         row("100-link rod, twist, gravity, wrenches (warm)", ch["rod_100_twist"]["warm_ms"],
             10.0, unit="ms")
+        row("same from straight (cold)", ch["rod_100_twist"]["cold_ms"], 10.0, unit="ms")
     ws = sc.get("workspace_10000")
     if ws:
         row("workspace map, 10,000 samples", max(w["s"] for w in ws.values()), 1.0, unit="s")
