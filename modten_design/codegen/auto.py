@@ -27,10 +27,10 @@ __all__ = ["AutoCompiler", "Evaluators", "registry", "configure", "threshold", "
 
 #: Solves of one structure before ``compiled="auto"`` builds its C library.
 #:
-#: Why 30: the build costs ~2 s of one core for the 10-module system (~4 s with twist,
-#: ~9 s for 30 modules) and saves ~0.1 ms per warm solve, so it only pays for itself in
-#: loops (sweeps, optimisers: thousands of solves) or through the disk cache in later
-#: processes.  30 VM solves cost only ~7 ms, and a CLI call, a plot or a unit test that
+#: Why 30: the build costs ~5 s of one core for the 10-module system (~9 s with twist,
+#: ~30 s for 30 modules, with the native Newton) and saves ~0.1 ms per warm solve, so it
+#: only pays for itself in loops (sweeps, optimisers: thousands of solves) or through the
+#: disk cache in later processes.  30 VM solves cost only ~7 ms, and a CLI call, a plot or a unit test that
 #: solves a structure a few times never starts a compiler.
 DEFAULT_AFTER = 30
 
