@@ -213,3 +213,27 @@ def test_native_code_is_cached_per_cpu():
     assert _cpu_tag(("-O1",)) == ""
     tag = _cpu_tag(("-O3", "-march=native"))
     assert tag.startswith("cpu ") and len(tag) > 10
+
+
+def test_parts_stop_after_an_error_in_one_of_them():
+    # run_parts: a failing piece stops the other parts after their current piece, and the
+    # error is raised only once every part has stopped
+    import threading
+    import time as _time
+
+    from modten_design.codegen.parallel import run_parts
+    done = []
+    lock = threading.Lock()
+
+    def work(k, a, b):
+        if k == 0 and a >= 20:
+            raise ValueError("piece 20 failed")
+        _time.sleep(0.002)
+        with lock:
+            done.append((k, a))
+
+    with pytest.raises(ValueError, match="piece 20"):
+        run_parts(work, [(0, 1000), (1000, 2000)], step=10)
+    # part 1 ran a few pieces while part 0 got to its third, then stopped: far from all 100
+    assert 0 < len([d for d in done if d[0] == 1]) < 50
+    assert [a for k, a in done if k == 0] == [0, 10]

@@ -28,14 +28,16 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["CONVERGED", "ITERATION_LIMIT", "STALLED", "NOT_FINITE", "NOT_DEFINITE",
-           "FAILED", "MAX_UNKNOWNS", "chol_solve_sx", "residual_function", "native_applies",
-           "driver_source", "library_parts", "NativeNewton"]
+           "FAILED", "MAX_UNKNOWNS", "BATCH_STEP", "chol_solve_sx", "residual_function",
+           "native_applies", "driver_source", "library_parts", "NativeNewton"]
 
 #: Status codes of the C driver.
 CONVERGED, ITERATION_LIMIT, STALLED, NOT_FINITE, NOT_DEFINITE, FAILED = range(6)
 
 #: Largest system given a native Newton (the driver's dense n×n factor lives on the stack).
 MAX_UNKNOWNS = 64
+#: Cases per C call of a batch (~5 ms at 10 µs a case): Ctrl-C is seen between two calls.
+BATCH_STEP = 512
 
 
 def chol_solve_sx(A, rhs):
@@ -373,7 +375,7 @@ class NativeNewton:
             t._options(tol, max_iter, max_step)
             t._batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data, t._ptr[2],
                      info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4], t._ptr[5])
-        run_parts(work, ranges)
+        run_parts(work, ranges, step=BATCH_STEP)
         self.last_evaluations = info[:, 2:].astype(int)     # (B, 2): full, residual
         return status, info[:, 0].astype(int), info[:, 1], Z
 

@@ -49,25 +49,52 @@ def _pool():
         return _POOL
 
 
-def run_parts(work, ranges):
+def run_parts(work, ranges, *, step=None):
     """``work(k, start, stop)`` for every range, the first in this thread and the others in
-    the shared pool; returns the results in order (an exception is raised after every part
-    has finished, so no part is left writing into the caller's arrays)."""
+    the shared pool; returns the results in order.
+
+    ``step``: each range is worked through in pieces of at most ``step`` rows (``work``
+    called once per piece, results dropped), so that an interrupt (Ctrl-C arrives in the
+    main thread, between two pieces) or an error in one part stops the others after their
+    current piece.  An exception is raised after every part has stopped, so no part is
+    left writing into the caller's arrays."""
+    import threading
+    stop = threading.Event()
+
+    def run(k, a, b):
+        if step is None:
+            return work(k, a, b)
+        try:
+            for s in range(a, b, step):
+                if stop.is_set():
+                    return None
+                work(k, s, min(b, s + step))
+        except BaseException:
+            stop.set()
+            raise
+        return None
+
     if len(ranges) == 1:
-        return [work(0, *ranges[0])]
+        return [run(0, *ranges[0])]
     pool = _pool()
-    futures = [pool.submit(work, k, a, b) for k, (a, b) in enumerate(ranges) if k]
+    futures = [pool.submit(run, k, a, b) for k, (a, b) in enumerate(ranges) if k]
     first_exc = None
     try:
-        out = [work(0, *ranges[0])]
+        out = [run(0, *ranges[0])]
     except BaseException as exc:        # noqa: BLE001  re-raised once the others are done
+        stop.set()
         out, first_exc = [None], exc
     for f in futures:
-        try:
-            out.append(f.result())
-        except BaseException as exc:    # noqa: BLE001
-            out.append(None)
-            first_exc = first_exc or exc
+        while True:
+            try:
+                out.append(f.result())
+                break
+            except BaseException as exc:    # noqa: BLE001  (an interrupt while waiting)
+                stop.set()
+                first_exc = first_exc or exc
+                if f.done():
+                    out.append(None)
+                    break
     if first_exc is not None:
         raise first_exc
     return out
