@@ -237,3 +237,21 @@ def test_parts_stop_after_an_error_in_one_of_them():
     # part 1 ran a few pieces while part 0 got to its third, then stopped: far from all 100
     assert 0 < len([d for d in done if d[0] == 1]) < 50
     assert [a for k, a in done if k == 0] == [0, 10]
+
+
+def test_threaded_batches_work_in_a_forked_child(cache):
+    # the shared thread pool is per process: a child forked after the parent used it gets
+    # its own (the parent's threads do not exist there; work queued to them would hang)
+    import multiprocessing as mp
+    robot = make_robot(3)
+    T = np.column_stack([np.linspace(0, 2, 200), np.linspace(0, 1, 200), np.zeros(200),
+                         np.zeros(200)])
+    parent = solve_shapes(robot, T, compiled=True, threads=2)
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        child = pool.apply_async(_batch_tips, (robot, T)).get(timeout=120)
+    np.testing.assert_array_equal(child, parent.tip)
+
+
+def _batch_tips(robot, T):
+    return solve_shapes(robot, T, compiled=True, threads=2).tip

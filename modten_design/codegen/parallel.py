@@ -40,13 +40,15 @@ def split(rows, parts):
 
 
 def _pool():
+    """The shared thread pool of this process (a forked child gets a pool of its own: the
+    parent's threads do not exist in it, and work handed to their queue would never run)."""
     global _POOL
     with _POOL_LOCK:
-        if _POOL is None:
+        if _POOL is None or _POOL[0] != os.getpid():
             from concurrent.futures import ThreadPoolExecutor
-            _POOL = ThreadPoolExecutor(max_workers=min(8, available_cores()),
-                                       thread_name_prefix="modten-batch")
-        return _POOL
+            _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=min(8, available_cores()),
+                                                     thread_name_prefix="modten-batch"))
+        return _POOL[1]
 
 
 def run_parts(work, ranges, *, step=None):
