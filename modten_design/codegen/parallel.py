@@ -9,10 +9,11 @@ from __future__ import annotations
 import os
 import threading
 
-__all__ = ["available_cores", "thread_count", "split", "run_parts"]
+__all__ = ["available_cores", "thread_count", "split", "run_parts", "thread_twin"]
 
 _POOL = None
 _POOL_LOCK = threading.Lock()
+_LOCAL = threading.local()          # per thread: id(evaluator) -> (evaluator, its twin)
 #: Rows a thread gets at least (handing a part to the pool costs ~50 µs, a row ~10 µs).
 MIN_ROWS_PER_THREAD = 16
 
@@ -37,6 +38,20 @@ def split(rows, parts):
     """``parts`` contiguous (start, stop) ranges covering ``range(rows)``."""
     edges = [rows * k // parts for k in range(parts + 1)]
     return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def thread_twin(evaluator):
+    """This thread's twin of ``evaluator`` (``evaluator.private()``: buffers of its own),
+    made once per thread and evaluator and kept while the evaluator lives."""
+    twins = getattr(_LOCAL, "twins", None)
+    if twins is None:
+        twins = _LOCAL.twins = {}
+    hit = twins.get(id(evaluator))
+    if hit is None or hit[0] is not evaluator:
+        if len(twins) > 256:            # evaluators come and go with their structures
+            twins.clear()
+        hit = twins[id(evaluator)] = (evaluator, evaluator.private())
+    return hit[1]
 
 
 def _pool():

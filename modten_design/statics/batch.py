@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen.parallel import thread_twin
 from ..errors import ConvergenceError, ParameterError
 from ..units import MM
 from .loads import Loads
@@ -536,7 +537,7 @@ def _native_newton(kkt_fn, forward_fn, compiled, B):
     call = reg.evaluators(kkt_fn, forward_fn, compiled, weight=B, native=True)[0]
     if e.newton is None or e.compiled is None or call is not e.compiled[0]:
         return None
-    return e.newton.private()          # buffers of its own: batches in threads are safe
+    return thread_twin(e.newton)       # buffers of its own: batches in threads are safe
 
 
 def _lean_forward(forward):

@@ -41,6 +41,7 @@ import threading
 
 import numpy as np
 
+from ..codegen.parallel import thread_twin
 from ..errors import ConvergenceError, ParameterError
 from ..physics import PerObjectCache
 from .loads import LOAD_KEYWORDS, OPTION_KEYWORDS, Loads, SolverOptions
@@ -74,7 +75,7 @@ class Problem:
 
     __slots__ = ("model", "system_fn", "chain", "n", "nq", "nd", "nc", "nz", "names", "mask",
                  "disp_index", "tension_start", "layout", "key", "planar", "sc", "dof",
-                 "turn_safe", "native_ok", "_system", "_entry", "_native")
+                 "turn_safe", "native_ok", "_system", "_entry")
 
     def __init__(self, robot, model, mask, contact, banded, p):
         self.model = model
@@ -86,7 +87,7 @@ class Problem:
         self.planar = model.spec.planar
         self.key = (model.spec, mask, contact)
         self.chain = banded
-        self._system = self._entry = self._native = None
+        self._system = self._entry = None
         self.native_ok = False
         # rotation angle below which no tendon's span can turn against its side
         alpha = [math.acos(min(1.0, 2 * a * t.radius / (a * a + t.radius ** 2)))
@@ -136,11 +137,7 @@ class Problem:
         nn = e.newton if e is not None else None
         if nn is None or e.compiled is None or call is not e.compiled[0]:
             return None
-        kept = self._native
-        me = threading.get_ident()
-        if kept is None or kept[0] is not nn or kept[1] != me:
-            kept = self._native = (nn, me, nn.private())
-        return kept[2]
+        return thread_twin(nn)
 
     def system(self, call):
         """The Newton system on the evaluator ``call`` (kept while ``call`` is the same:
