@@ -91,7 +91,9 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
     for i, s in enumerate(during):
         np.testing.assert_allclose(s.lam, ref[i % 8].lam, rtol=0, atol=1e-12)
     names = sorted(p.name for p in fresh_auto.iterdir())
-    assert names and all(n.endswith((".so", ".c")) and ".tmp" not in n for n in names), names
+    # libraries, their sources and the stored model Functions; nothing half-written
+    assert names and all(n.endswith((".so", ".c", ".casadi")) and ".tmp" not in n
+                         for n in names), names
     # the model's system dict carries no solver state
     assert set(sysd) == {"KKT", "nz", "nd", "nc", "disp_index"}
 
@@ -120,7 +122,7 @@ def test_auto_compiled_without_compiler_stays_on_the_vm(fresh_auto, monkeypatch,
     for s, r in zip(got, ref):
         np.testing.assert_allclose(s.lam, r.lam, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.pivots, r.pivots, rtol=0, atol=1e-12)
-    assert [p.name for p in fresh_auto.iterdir()] == []        # no temporary files left
+    assert _left(fresh_auto) == []        # no temporary files, no library left
 
 
 def _slow_build_script(tmp_path, cache):
@@ -155,6 +157,14 @@ def _slow_build_script(tmp_path, cache):
     return script, env, pidfile
 
 
+def _left(folder):
+    """What a build left in the library folder, but for the model Functions the solves
+    stored there (complete files, written atomically before any build: physics.stored)."""
+    return sorted(p.name for p in folder.iterdir()
+                  if not (p.name.startswith("fn_") and p.name.endswith(".casadi") and
+                          ".tmp" not in p.name))
+
+
 def _gone(pid, timeout=10.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -177,7 +187,7 @@ def test_exit_during_an_auto_build_does_not_hang(tmp_path):
     pid, nice = map(int, pidfile.read_text().split())
     assert nice == 19                             # the build runs at the lowest priority
     assert _gone(pid)                             # killed and reaped, not left running
-    assert list(cache.iterdir()) == []           # no temporary source or library left
+    assert _left(cache) == []             # no temporary source or library left
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cache", "cc.pid", "slow_cc.py"]
 
 
@@ -198,9 +208,9 @@ def test_a_signal_during_an_auto_build_stops_the_compiler(tmp_path, sig):
     pid = int(pidfile.read_text().split()[0])
     assert _gone(pid)
     end = time.monotonic() + 10
-    while list(cache.iterdir()) and time.monotonic() < end:   # the build cleans up
+    while _left(cache) and time.monotonic() < end:            # the build cleans up
         time.sleep(0.05)
-    assert list(cache.iterdir()) == []
+    assert _left(cache) == []
 
 
 def test_configure_returns_and_restores_settings(tmp_path):
@@ -282,7 +292,7 @@ def test_sigterm_during_a_blocking_compile_stops_the_compiler(tmp_path):
             proc.wait()
     assert proc.returncode == 143
     assert _gone(int(pidfile.read_text()))
-    assert list(cache.iterdir()) == []
+    assert _left(cache) == []
 
 
 def test_compiled_true_without_compiler_warns_once_and_stays_on_the_vm(fresh_auto,

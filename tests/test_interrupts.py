@@ -228,8 +228,8 @@ def test_a_killed_command_leaves_no_compiler_and_no_temporary_files(tmp_path, si
     assert "Traceback" not in err
     assert _gone(int(pidfile.read_text()))
     end = time.monotonic() + 15
-    while list(cache.iterdir()) and time.monotonic() < end:
-        time.sleep(0.1)
+    while [p for p in cache.iterdir() if ".tmp." in p.name] and time.monotonic() < end:
+        time.sleep(0.1)             # the build process cleans up after its parent went
     assert [p.name for p in cache.iterdir() if ".tmp." in p.name] == []
     assert not (tmp_path / "out").exists()
 

@@ -59,6 +59,7 @@ import numpy as np
 from .cache import PerObjectCache
 from .contact import CANDIDATES, OBSTACLE_PARAMS, candidates, normal
 from .parameters import pack_params, with_params
+from .stored import stored_function
 from .rotations import (axis_rotation_sx, exp_coefficient_derivatives_sx, joint_local_sx,
                         skew_sx, twist_angle_sx)
 from .tendons import capstan_forces_sx, joint_tendon_terms_sx, span_sx
@@ -155,14 +156,22 @@ class Model:
             for i in range(n):
                 self.contact_info += [(j, i)] * CANDIDATES[kind]
         self.n_contacts = len(self.contact_info)
+        self.has_potential = len(spec.moment_modules) == 0 and not spec.friction
         self._systems = {}
-        self._build()
+        self._fns = {}                  # the public Functions, made or loaded on first use
+        self._chain_fn = None
+        self._core = False              # the symbolic core: built only when a Function
+        #                                 is not in the disk store (:mod:`.stored`)
 
     # ------------------------------------------------------------------ symbolic core
     def _p(self, p, name):
         return p[self.layout[name]]
 
-    def _build(self):
+    def _build_core(self):
+        """The symbolic model (kinematics, tendon paths, energy, contact geometry)."""
+        if self._core:
+            return
+        self._core = True
         spec, n, m = self.spec, self.n, self.m
         dof = spec.dof
         q = ca.SX.sym("q", self.q_size)
@@ -350,28 +359,47 @@ class Model:
         T = P("tension")
         U = U_joint + U_ext + (ca.dot(T, ell) if m else 0)
         res, _ = self._equilibrium(T, dense_ext=False)
-        self.energy = ca.Function("energy", [q, p], [U], ["q", "p"], ["U"])
-        self.residual = ca.Function("residual", [q, p], [res], ["q", "p"], ["r"])
+        built = self._built = {}
+        built["energy"] = ca.Function("energy", [q, p], [U], ["q", "p"], ["U"])
+        built["residual"] = ca.Function("residual", [q, p], [res], ["q", "p"], ["r"])
         self._jacobian = None
         cat = lambda v: ca.horzcat(*v)  # noqa: E731
-        self.forward = ca.Function(
+        built["forward"] = ca.Function(
             "forward", [q, p],
             [cat(pivots), cat(rots), cat(lowers), cat(tops), cat(coms), tops[-1], cat(dirs),
              ell, turn, ca.vertcat(*twists)],
             ["q", "p"], ["pivots", "rot", "lower", "top", "com", "tip", "dirs", "lengths",
                          "turn", "twist"])
-        self.lengths = ca.Function("lengths", [q, p], [ell], ["q", "p"], ["l"])
-        self.length_jacobian = ca.Function("length_jacobian", [q, p], [self._J_ell],
-                                           ["q", "p"], ["dl"])
-        self.gaps = ca.Function("gaps", [q, p], [gap, self._cpts, self._cnrm], ["q", "p"],
-                                ["g", "points", "normals"])
-        self.gap_jacobian = ca.Function("gap_jacobian", [q, p], [self._J_gap], ["q", "p"],
-                                        ["dg"])
-        self.has_potential = len(spec.moment_modules) == 0 and not spec.friction
+        built["lengths"] = ca.Function("lengths", [q, p], [ell], ["q", "p"], ["l"])
+        built["length_jacobian"] = ca.Function("length_jacobian", [q, p], [self._J_ell],
+                                               ["q", "p"], ["dl"])
+        built["gaps"] = ca.Function("gaps", [q, p], [gap, self._cpts, self._cnrm],
+                                    ["q", "p"], ["g", "points", "normals"])
+        built["gap_jacobian"] = ca.Function("gap_jacobian", [q, p], [self._J_gap],
+                                            ["q", "p"], ["dg"])
+
+    def _public(self, name):
+        """Public Function ``name``: from the disk store, else built (and stored)."""
+        fn = self._fns.get(name)
+        if fn is None:
+            def build():
+                self._build_core()
+                return self._built[name]
+            fn = self._fns[name] = stored_function(self.spec, (name,), build)
+        return fn
+
+    energy = property(lambda self: self._public("energy"))
+    residual = property(lambda self: self._public("residual"))
+    forward = property(lambda self: self._public("forward"))
+    lengths = property(lambda self: self._public("lengths"))
+    length_jacobian = property(lambda self: self._public("length_jacobian"))
+    gaps = property(lambda self: self._public("gaps"))
+    gap_jacobian = property(lambda self: self._public("gap_jacobian"))
 
     @property
     def jacobian(self):
         """casadi Function (q, p) -> ∂r/∂q (built on first use: O(n²) blocks)."""
+        self._build_core()
         if self._jacobian is None:
             T = self._p(self._p_sym, "tension")
             self._jacobian = ca.Function("jacobian", [self._q, self._p_sym],
@@ -448,23 +476,26 @@ class Model:
         beyond each pivot.  Force-controlled tendons at the ``tension`` parameter; no
         friction (its terms couple joints), displacement control or contact.
         """
-        if getattr(self, "_chain_fn", None) is None:
+        if self._chain_fn is None:
             if self.spec.friction:
                 raise ValueError("chain_system has no capstan friction (its terms couple "
                                  "the joints)")
-            q, p = self._q, self._p_sym
-            F, JF = self._equilibrium(self._p(p, "tension"), dense_ext=False)
-            dof = self.spec.dof
-            diag = self._ext[4]
-            D = ca.horzcat(*[JF[dof * j:dof * (j + 1), dof * j:dof * (j + 1)] + diag[j]
-                             for j in range(self.n)])
-            Bs, AB, Ls = self._chain
-            # common subexpressions: −25 % instructions, but 1.6 s to find at 100 twisting
-            # joints: long chains start without (their first solve stays quick)
-            self._chain_fn = ca.Function("chain", [q, p], [F, D, ca.horzcat(*Bs),
-                                                           ca.horzcat(*AB), ca.horzcat(*Ls)],
-                                         {"cse": self.n <= 30})
+            self._chain_fn = stored_function(self.spec, ("chain",), self._make_chain)
         return self._chain_fn
+
+    def _make_chain(self):
+        self._build_core()
+        q, p = self._q, self._p_sym
+        F, JF = self._equilibrium(self._p(p, "tension"), dense_ext=False)
+        dof = self.spec.dof
+        diag = self._ext[4]
+        D = ca.horzcat(*[JF[dof * j:dof * (j + 1), dof * j:dof * (j + 1)] + diag[j]
+                         for j in range(self.n)])
+        Bs, AB, Ls = self._chain
+        # common subexpressions: −25 % instructions, but 1.6 s to find at 100 twisting
+        # joints: long chains start without (their first solve stays quick)
+        return ca.Function("chain", [q, p], [F, D, ca.horzcat(*Bs), ca.horzcat(*AB),
+                                             ca.horzcat(*Ls)], {"cse": self.n <= 30})
 
     def system(self, disp_mask: tuple, contact: bool):
         """casadi Functions of the equilibrium with constraints, for :func:`solve_shape`.
@@ -486,11 +517,19 @@ class Model:
         key = (tuple(bool(b) for b in disp_mask), bool(contact))
         if key in self._systems:
             return self._systems[key]
-        q, p = self._q, self._p_sym
         mask = key[0]
         idx = [j for j, b in enumerate(mask) if b]
         nd = len(idx)
         nc = self.n_contacts if contact else 0
+        out = {"KKT": stored_function(self.spec, ("system",) + key,
+                                      lambda: self._make_system(mask, idx, nd, nc)),
+               "nz": self.q_size + nd + nc, "nd": nd, "nc": nc, "disp_index": idx}
+        self._systems[key] = out
+        return out
+
+    def _make_system(self, mask, idx, nd, nc):
+        self._build_core()
+        q, p = self._q, self._p_sym
         Td = ca.SX.sym("Td", nd)
         lam = ca.SX.sym("lam", nc)
         T = self._p(p, "tension")
@@ -515,12 +554,7 @@ class Model:
         C = ca.vertcat(*C) if C else ca.SX.zeros(0)
         JFz = ca.horzcat(JF, ca.jacobian(F, ca.vertcat(Td, lam))) if nd + nc else JF
         JC = ca.jacobian(C, z) if nd + nc else ca.SX.zeros(0, self.q_size)
-        out = {
-            "KKT": ca.Function("KKT", [z, p], [F, C, JFz, JC], {"cse": True}),
-            "nz": self.q_size + nd + nc, "nd": nd, "nc": nc, "disp_index": idx,
-        }
-        self._systems[key] = out
-        return out
+        return ca.Function("KKT", [z, p], [F, C, JFz, JC], {"cse": True})
 
     # ------------------------------------------------------------------ parameters
     def params(self, robot, *, tensions=None, pulls=None, gravity=None, tip_force=None,
