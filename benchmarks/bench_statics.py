@@ -18,6 +18,8 @@ Cases (median wall time per solve, one process, 2-core machine):
   mid-length and tip), with and without twist, warm and cold, the growth 25 -> 100 reported;
   MuJoCo's static Newton on the same MJCF beside for the twist rows (forces at the segments'
   centres of mass, where xfrc_applied acts).
+* the first solve of a structure in a new process (what a CLI call pays): the model built,
+  built and stored, loaded from the store (``--first-only``: this row alone).
 * MuJoCo 3.x on the exported MJCF (ball joints: twist with k_t = k_b, so compared with
   solve_shape(twist=True, torsion_stiffness=k)): Newton on qfrc_smooth with a finite-
   difference Jacobian (mujoco_equilibrium), and damped settling by mj_step.
@@ -530,6 +532,44 @@ def bench_scale(res, quick):
               f"{w['kind']} {w['measure_mm']:.4g} {w['unit']}, {w['converged']} converged")
 
 
+FIRST_SCRIPT = """
+import sys, time
+sys.path.insert(0, {here!r})
+import bench_statics as B
+from modten_design.statics import solve_shape
+r = {{"example": B.example, "uniform100": lambda: B.uniform(100),
+      "rod100": lambda: B.rod(100)}}[sys.argv[1]]()
+kw = dict(B.rod_loads(100), twist=True) if sys.argv[1] == "rod100" else dict(tensions=B.LOADS)
+t = time.perf_counter()
+solve_shape(r, compiled=False, **kw)
+print(time.perf_counter() - t)
+"""
+
+
+def bench_first_solve():
+    """The first solve of a structure in a new process (what a CLI call pays): the model
+    built (store off), built and stored (first process), loaded from the store (later
+    processes); a private, empty library folder."""
+    import subprocess
+    import sys
+    import tempfile
+    script = FIRST_SCRIPT.format(here=str(Path(__file__).parent))
+    out = {}
+    for case in ("example", "uniform100", "rod100"):
+        with tempfile.TemporaryDirectory() as folder:
+            row = {}
+            for tag, store in (("built_s", "0"), ("stored_s", "1"), ("loaded_s", "1")):
+                env = dict(os.environ, MODTEN_CODEGEN_DIR=folder, MODTEN_STORE_MODELS=store)
+                run = subprocess.run([sys.executable, "-c", script, case], env=env,
+                                     capture_output=True, text=True, check=True)
+                row[tag] = float(run.stdout.split()[-1])
+            out[case] = row
+    print(f"{'first solve in a new process':<30} {'built s':>8} {'stored s':>9} {'loaded s':>9}")
+    for case, row in out.items():
+        print(f"{case:<30} {row['built_s']:>8.3f} {row['stored_s']:>9.3f} {row['loaded_s']:>9.3f}")
+    return out
+
+
 def goals(res) -> list:
     """(goal, measured, limit, met) rows of the speed goals from the results ``res``."""
     rows = []
@@ -581,10 +621,20 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer repeats, no N = 100")
     ap.add_argument("-o", "--output", default=str(Path(__file__).parent / "results" /
                                                   "statics.json"))
+    ap.add_argument("--first-only", action="store_true",
+                    help="only the first solve in a new process (results/statics_first.json)")
     ap.add_argument("--scale-only", action="store_true",
                     help="only the batch, workspace and background-build rows "
                          "(results/statics_scale.json)")
     args = ap.parse_args(argv)
+    if args.first_only:
+        res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+                           "load_average": os.getloadavg()},
+               "first_solve": bench_first_solve()}
+        out = Path(args.output).with_name("statics_first.json")
+        out.write_text(json.dumps(res, indent=2) + "\n")
+        print(f"wrote {out}")
+        return
     if args.scale_only:
         res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                            "load_average": os.getloadavg()}}
@@ -696,6 +746,7 @@ def main(argv=None):
               f"the background build ({sw['state']}; a quick load if already in the disk "
               "cache)")
     bench_scale(res, args.quick)
+    res["first_solve"] = bench_first_solve()
     res["goals"] = goals(res)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
