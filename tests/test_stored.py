@@ -88,3 +88,37 @@ def test_stored_functions_give_the_built_numbers(tmp_path, monkeypatch):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     for a, b in zip(kkt_b.call([q, p]), kkt_l.call([q, p])):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_a_fresh_model_is_built_once_when_threads_ask_at_once(monkeypatch):
+    # models are shared between threads: the first uses of a lazy model from several
+    # threads build the symbolic core once and all get the same Functions
+    import threading
+
+    from modten_design.physics.model import Model, ModelSpec
+    monkeypatch.setenv("MODTEN_STORE_MODELS", "0")
+    model = Model(ModelSpec(6, (5, 3)))
+    calls = []
+    build = model._build_symbols
+
+    def counted():
+        calls.append(1)
+        return build()
+    monkeypatch.setattr(model, "_build_symbols", counted)
+    got, errors = [], []
+    barrier = threading.Barrier(6)
+
+    def use(k):
+        try:
+            barrier.wait()
+            got.append((model.forward, model.system((False, False), False)["KKT"],
+                        model.chain_system(), model.jacobian))
+        except Exception as exc:            # noqa: BLE001  reported below
+            errors.append(exc)
+    threads = [threading.Thread(target=use, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and len(got) == 6 and calls == [1]
+    assert all(all(a is b for a, b in zip(g, got[0])) for g in got)

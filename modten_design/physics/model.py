@@ -50,6 +50,7 @@ True
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -162,16 +163,20 @@ class Model:
         self._chain_fn = None
         self._core = False              # the symbolic core: built only when a Function
         #                                 is not in the disk store (:mod:`.stored`)
+        self._lock = threading.RLock()  # models are shared between threads
 
     # ------------------------------------------------------------------ symbolic core
     def _p(self, p, name):
         return p[self.layout[name]]
 
     def _build_core(self):
-        """The symbolic model (kinematics, tendon paths, energy, contact geometry)."""
-        if self._core:
-            return
-        self._core = True
+        """The symbolic model (kinematics, tendon paths, energy, contact geometry), once."""
+        with self._lock:
+            if not self._core:
+                self._build_symbols()
+                self._core = True
+
+    def _build_symbols(self):
         spec, n, m = self.spec, self.n, self.m
         dof = spec.dof
         q = ca.SX.sym("q", self.q_size)
@@ -385,7 +390,10 @@ class Model:
             def build():
                 self._build_core()
                 return self._built[name]
-            fn = self._fns[name] = stored_function(self.spec, (name,), build)
+            with self._lock:
+                fn = self._fns.get(name)
+                if fn is None:
+                    fn = self._fns[name] = stored_function(self.spec, (name,), build)
         return fn
 
     energy = property(lambda self: self._public("energy"))
@@ -400,10 +408,11 @@ class Model:
     def jacobian(self):
         """casadi Function (q, p) -> ∂r/∂q (built on first use: O(n²) blocks)."""
         self._build_core()
-        if self._jacobian is None:
-            T = self._p(self._p_sym, "tension")
-            self._jacobian = ca.Function("jacobian", [self._q, self._p_sym],
-                                         [self._equilibrium(T)[1]], ["q", "p"], ["J"])
+        with self._lock:
+            if self._jacobian is None:
+                T = self._p(self._p_sym, "tension")
+                self._jacobian = ca.Function("jacobian", [self._q, self._p_sym],
+                                             [self._equilibrium(T)[1]], ["q", "p"], ["J"])
         return self._jacobian
 
     def _dense_ext(self):
@@ -480,7 +489,9 @@ class Model:
             if self.spec.friction:
                 raise ValueError("chain_system has no capstan friction (its terms couple "
                                  "the joints)")
-            self._chain_fn = stored_function(self.spec, ("chain",), self._make_chain)
+            with self._lock:
+                if self._chain_fn is None:
+                    self._chain_fn = stored_function(self.spec, ("chain",), self._make_chain)
         return self._chain_fn
 
     def _make_chain(self):
@@ -517,15 +528,19 @@ class Model:
         key = (tuple(bool(b) for b in disp_mask), bool(contact))
         if key in self._systems:
             return self._systems[key]
-        mask = key[0]
+        with self._lock:
+            if key not in self._systems:
+                self._systems[key] = self._system_record(key)
+        return self._systems[key]
+
+    def _system_record(self, key):
+        mask, contact = key
         idx = [j for j, b in enumerate(mask) if b]
         nd = len(idx)
         nc = self.n_contacts if contact else 0
-        out = {"KKT": stored_function(self.spec, ("system",) + key,
-                                      lambda: self._make_system(mask, idx, nd, nc)),
-               "nz": self.q_size + nd + nc, "nd": nd, "nc": nc, "disp_index": idx}
-        self._systems[key] = out
-        return out
+        return {"KKT": stored_function(self.spec, ("system",) + key,
+                                       lambda: self._make_system(mask, idx, nd, nc)),
+                "nz": self.q_size + nd + nc, "nd": nd, "nc": nc, "disp_index": idx}
 
     def _make_system(self, mask, idx, nd, nc):
         self._build_core()
