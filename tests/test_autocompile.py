@@ -91,9 +91,10 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
     for i, s in enumerate(during):
         np.testing.assert_allclose(s.lam, ref[i % 8].lam, rtol=0, atol=1e-12)
     names = sorted(p.name for p in fresh_auto.iterdir())
-    # libraries, their sources and the stored model Functions; nothing half-written
-    assert names and all(n.endswith((".so", ".c", ".casadi")) and ".tmp" not in n
-                         for n in names), names
+    # libraries, their sources and the store of model Functions; nothing half-written
+    assert names and all((n.endswith((".so", ".c")) or n.startswith("models-")) and
+                         ".tmp" not in n for n in names), names
+    assert _left(fresh_auto) == [n for n in names if not n.startswith("models-")]
     # the model's system dict carries no solver state
     assert set(sysd) == {"KKT", "nz", "nd", "nc", "disp_index"}
 
@@ -158,11 +159,15 @@ def _slow_build_script(tmp_path, cache):
 
 
 def _left(folder):
-    """What a build left in the library folder, but for the model Functions the solves
-    stored there (complete files, written atomically before any build: physics.stored)."""
-    return sorted(p.name for p in folder.iterdir()
-                  if not (p.name.startswith("fn_") and p.name.endswith(".casadi") and
-                          ".tmp" not in p.name))
+    """What a build left in the library folder, but for the stores of model Functions the
+    solves keep there (``models-*``, complete files written atomically: physics.stored)."""
+    left = []
+    for p in folder.iterdir():
+        if p.is_dir() and p.name.startswith("models-"):
+            left += [f"{p.name}/{q.name}" for q in p.iterdir() if ".tmp" in q.name]
+        else:
+            left.append(p.name)
+    return sorted(left)
 
 
 def _gone(pid, timeout=10.0):

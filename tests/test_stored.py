@@ -33,14 +33,15 @@ def run(env):
 def test_a_second_process_loads_the_model_instead_of_building_it(tmp_path):
     env = dict(os.environ, MODTEN_CODEGEN_DIR=str(tmp_path), MODTEN_STORE_MODELS="1")
     first = run(env)
-    stored = sorted(p.name for p in tmp_path.iterdir())
-    assert first["core_built"] and stored and all(n.startswith("fn_") and
-                                                  n.endswith(".casadi") for n in stored)
+    (folder,) = tmp_path.iterdir()               # one store, of this source version
+    stored = sorted(p.name for p in folder.iterdir())
+    assert folder.name.startswith("models-") and stored
+    assert all(n.startswith("fn_") and n.endswith(".casadi") for n in stored)
     second = run(env)
     assert not second["core_built"]              # forward and system came from the disk
     assert second["tip"] == first["tip"] and second["lam"] == first["lam"]
     assert second["its"] == first["its"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == stored     # nothing new written
+    assert sorted(p.name for p in folder.iterdir()) == stored        # nothing new written
     # switched off: built again, nothing read or written
     off = run(dict(env, MODTEN_STORE_MODELS="0", MODTEN_CODEGEN_DIR=str(tmp_path / "off")))
     assert off["core_built"] and off["tip"] == first["tip"]
@@ -122,3 +123,24 @@ def test_a_fresh_model_is_built_once_when_threads_ask_at_once(monkeypatch):
         t.join()
     assert not errors and len(got) == 6 and calls == [1]
     assert all(all(a is b for a, b in zip(g, got[0])) for g in got)
+
+
+def test_only_the_last_few_source_versions_keep_a_store(tmp_path, monkeypatch):
+    from modten_design.codegen import auto
+    from modten_design.physics import stored
+    old = []
+    for k in range(6):                           # stores of six older source versions
+        d = tmp_path / f"models-{k:016x}"
+        d.mkdir()
+        (d / "fn_x.casadi").write_text("x")
+        os.utime(d, (1000.0 + k, 1000.0 + k))
+        old.append(d.name)
+    monkeypatch.setattr(stored, "_PRUNED", set())
+    prev = auto.configure(cache_dir=str(tmp_path))
+    try:
+        folder = stored.store_folder("f" * 16)
+    finally:
+        auto.configure(**prev)
+    kept = sorted(p.name for p in tmp_path.iterdir())
+    # this version's and the KEEP_VERSIONS most recently used others
+    assert kept == sorted([os.path.basename(folder)] + old[-stored.KEEP_VERSIONS:])
