@@ -53,14 +53,19 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
         pytest.skip("no C compiler")
     robot = make_robot(2)
     entry, sysd = _entry(robot, after=3)
-    ref = [solve_shape(robot, tensions=_auto_loads(i), compiled=False) for i in range(8)]
+    # solved far below the default tolerance: the VM's Newton and the compiled native one
+    # (which a solve may switch to at any time) then agree to rounding, not just to tol
+    tol = 1e-13
+    ref = [solve_shape(robot, tensions=_auto_loads(i), compiled=False, tol=tol)
+           for i in range(8)]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        before = [solve_shape(robot, tensions=_auto_loads(i)) for i in range(3)]
+        before = [solve_shape(robot, tensions=_auto_loads(i), tol=tol) for i in range(3)]
         assert entry.state in ("building", "ready")     # the 3rd solve started it
         during = []
         while entry.state == "building" and len(during) < 20000:   # solves meanwhile
-            during.append(solve_shape(robot, tensions=_auto_loads(len(during) % 8)))
+            during.append(solve_shape(robot, tensions=_auto_loads(len(during) % 8),
+                                      tol=tol))
         assert auto.wait(timeout=120)
         assert entry.state == "ready", entry.message
         kkt, fwd = entry.ready
@@ -69,23 +74,21 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
         # in the same library, and the solves use it
         assert entry.native and entry.newton is not None
         assert entry.newton.library == kkt._lib._name
-        native = [solve_shape(robot, tensions=_auto_loads(i), tol=1e-13) for i in range(8)]
-        tight = [solve_shape(robot, tensions=_auto_loads(i), tol=1e-13, compiled=False)
-                 for i in range(8)]
+        native = [solve_shape(robot, tensions=_auto_loads(i), tol=tol) for i in range(8)]
         calls = []
 
         def counted(*a):
             calls.append(1)
             return kkt(*a)
         monkeypatch.setattr(entry, "ready", (counted, fwd))
-        after = [solve_shape(robot, tensions=_auto_loads(i)) for i in range(8)]
+        after = [solve_shape(robot, tensions=_auto_loads(i), tol=tol) for i in range(8)]
     assert calls, "the solves after the build did not use the compiled model"
     for s, r in list(zip(before, ref)) + list(zip(after, ref)):
         np.testing.assert_allclose(s.lam, r.lam, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.theta, r.theta, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.pivots, r.pivots, rtol=0, atol=1e-12)
         np.testing.assert_allclose(s.tip, r.tip, rtol=0, atol=1e-12)
-    for s, r in zip(native, tight):      # the same equilibria, solved to 1e-13 by both
+    for s, r in zip(native, ref):
         np.testing.assert_allclose(s.tip, r.tip, rtol=0, atol=1e-12)
         assert s._problem.native(kkt) is not None
     for i, s in enumerate(during):
