@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from fake_compiler import compiler_pid, gone, slow_compiler
 from modten_design.codegen import auto
 from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
 from modten_design.statics import solve_shape
@@ -132,13 +133,7 @@ def test_auto_compiled_without_compiler_stays_on_the_vm(fresh_auto, monkeypatch,
 def _slow_build_script(tmp_path, cache):
     """A process that starts an auto build whose "compiler" records its pid and niceness,
     then sleeps; the script prints "building" once the compiler runs and waits."""
-    pidfile = tmp_path / "cc.pid"
-    fake_cc = tmp_path / "slow_cc.py"
-    fake_cc.write_text("import os, time\n"
-                       f"open({str(pidfile) + '.part'!r}, 'w').write("
-                       "f'{os.getpid()} {os.nice(0)}')\n"
-                       f"os.replace({str(pidfile) + '.part'!r}, {str(pidfile)!r})\n"
-                       "time.sleep(120)\n")
+    fake_cc, pidfile = slow_compiler(tmp_path)
     script = textwrap.dedent(f"""
         import os, sys, time
         from modten_design.codegen import auto
@@ -173,17 +168,6 @@ def _left(folder):
     return sorted(left)
 
 
-def _gone(pid, timeout=10.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def test_exit_during_an_auto_build_does_not_hang(tmp_path):
     # a "compiler" that sleeps: the interpreter must exit at once, kill it, leave no files
     cache = tmp_path / "cache"
@@ -192,9 +176,9 @@ def test_exit_during_an_auto_build_does_not_hang(tmp_path):
                           text=True, timeout=90, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "exiting" in proc.stdout
-    pid, nice = map(int, pidfile.read_text().split())
+    pid, nice = compiler_pid(pidfile)
     assert nice == 19                             # the build runs at the lowest priority
-    assert _gone(pid)                             # killed and reaped, not left running
+    assert gone(pid, timeout=10.0)                             # killed and reaped, not left running
     assert _left(cache) == []             # no temporary source or library left
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cache", "cc.pid", "slow_cc.py"]
 
@@ -213,8 +197,8 @@ def test_a_signal_during_an_auto_build_stops_the_compiler(tmp_path, sig):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    pid = int(pidfile.read_text().split()[0])
-    assert _gone(pid)
+    pid, _ = compiler_pid(pidfile)
+    assert gone(pid, timeout=10.0)
     end = time.monotonic() + 10
     while _left(cache) and time.monotonic() < end:            # the build cleans up
         time.sleep(0.05)
@@ -273,12 +257,7 @@ def test_cached_function_round_trip_across_processes(tmp_path):
 def test_sigterm_during_a_blocking_compile_stops_the_compiler(tmp_path):
     # compiled=True compiles in the foreground: SIGTERM still kills the compiler's group
     cache = tmp_path / "cache"
-    pidfile = tmp_path / "cc.pid"
-    fake_cc = tmp_path / "slow_cc.py"
-    fake_cc.write_text("import os, time\n"
-                       f"open({str(pidfile) + '.part'!r}, 'w').write(str(os.getpid()))\n"
-                       f"os.replace({str(pidfile) + '.part'!r}, {str(pidfile)!r})\n"
-                       "time.sleep(120)\n")
+    fake_cc, pidfile = slow_compiler(tmp_path)
     script = textwrap.dedent(f"""
         import casadi as ca
         from modten_design.codegen import compile_library
@@ -299,7 +278,7 @@ def test_sigterm_during_a_blocking_compile_stops_the_compiler(tmp_path):
             proc.kill()
             proc.wait()
     assert proc.returncode == 143
-    assert _gone(int(pidfile.read_text()))
+    assert gone(compiler_pid(pidfile)[0], timeout=10.0)
     assert _left(cache) == []
 
 

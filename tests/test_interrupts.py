@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from fake_compiler import compiler_pid, gone, slow_compiler
 from modten_design import interrupts
 from modten_design.interrupts import Interrupted, handling_signals, raise_if_interrupted
 
@@ -179,29 +180,13 @@ def test_a_closed_pipe_through_a_shell_head():
         assert len(proc.stdout.splitlines()) == 3 and "Traceback" not in proc.stderr
 
 
-def _gone(pid, timeout=15.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.05)
-    return False
-
-
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_a_killed_command_leaves_no_compiler_and_no_temporary_files(tmp_path, sig):
     """From the outside: a design whose statics switched to compiled code is stopped while
     the (slow, fake) compiler runs; the compiler dies with its process group and the cache
     folder holds no temporary source or library, whatever the signal (even SIGKILL, which
     no handler sees: the build process notices its parent is gone)."""
-    pidfile = tmp_path / "cc.pid"
-    fake_cc = tmp_path / "slow_cc.py"
-    fake_cc.write_text("import os, time\n"
-                       f"open({str(pidfile) + '.part'!r}, 'w').write(str(os.getpid()))\n"
-                       f"os.replace({str(pidfile) + '.part'!r}, {str(pidfile)!r})\n"
-                       "time.sleep(120)\n")
+    fake_cc, pidfile = slow_compiler(tmp_path)
     cache = tmp_path / "cache"
     cache.mkdir(mode=0o700)
     (tmp_path / "robot.toml").write_text(ROBOT)
@@ -226,7 +211,7 @@ def test_a_killed_command_leaves_no_compiler_and_no_temporary_files(tmp_path, si
             proc.wait()
     assert proc.returncode == (128 + sig if sig != signal.SIGKILL else -signal.SIGKILL), err
     assert "Traceback" not in err
-    assert _gone(int(pidfile.read_text()))
+    assert gone(compiler_pid(pidfile)[0])
     end = time.monotonic() + 15
     while [p for p in cache.iterdir() if ".tmp." in p.name] and time.monotonic() < end:
         time.sleep(0.1)             # the build process cleans up after its parent went
