@@ -14,6 +14,7 @@ __all__ = [
     "ConvergenceError",
     "OutputError",
     "OutputExistsError",
+    "DependencyError",
 ]
 
 
@@ -66,3 +67,9 @@ class OutputError(ModtenError, OSError):
 
 class OutputExistsError(OutputError, FileExistsError):
     """An output file exists and overwriting it was not asked for (``force`` / ``--force``)."""
+
+
+class DependencyError(ModtenError, ImportError):
+    """A package modten_design needs is missing or of a release outside the supported range;
+    the message names the package, the version found, the range and the command that installs
+    a supported one."""

@@ -22,14 +22,16 @@ from .mesh import (  # noqa: F401
     marking_volume,
     meridian_polygon,
     circle_segments,
+    DEFAULT_CHORD_TOLERANCE,
+    DEFAULT_MARKING_DEPTH,
+)
+from .meshfiles import (  # noqa: F401
     export_mesh,
     load_mesh,
     threemf_bytes,
     read_3mf,
     load_catalog,
     MESH_FORMATS,
-    DEFAULT_CHORD_TOLERANCE,
-    DEFAULT_MARKING_DEPTH,
 )
 from .printcheck import (  # noqa: F401
     PrintReport,

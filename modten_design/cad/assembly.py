@@ -252,7 +252,8 @@ def write_joint_set(robot, outdir, *, fmt: str = "stl", plate=None,
     """
     import trimesh
 
-    from .mesh import DEFAULT_CHORD_TOLERANCE, mesh_bytes, mesh_joint, threemf_bytes
+    from .mesh import DEFAULT_CHORD_TOLERANCE, mesh_joint
+    from .meshfiles import mesh_bytes, threemf_bytes
     from ..files import atomic_write, check_writable
     from .printcheck import check_print
 

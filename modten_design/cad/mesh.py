@@ -25,18 +25,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import GeometryError, ParameterError
 from ..joint import HourglassJoint
 from ..units import MM
+from . import kernel
 
 __all__ = [
     "JointMesh", "mesh_joint", "marking_text", "marking_volume", "meridian_polygon",
-    "circle_segments", "export_mesh", "load_mesh", "threemf_bytes", "read_3mf", "load_catalog", "MESH_FORMATS",
-    "DEFAULT_CHORD_TOLERANCE", "DEFAULT_MARKING_DEPTH",
+    "circle_segments", "DEFAULT_CHORD_TOLERANCE", "DEFAULT_MARKING_DEPTH",
 ]
 
 #: Default chord tolerance, m.  0.01 mm keeps the mesh volume within 0.21 % of the analytic
@@ -48,9 +47,6 @@ DEFAULT_CHORD_TOLERANCE = 0.01 * MM
 #: Depth of the engraved marking, m: 0.5 mm = 2–3 layers of 0.2 mm, deep enough to see and to
 #: feel with a fingernail (assumed; not from a source).
 DEFAULT_MARKING_DEPTH = 0.5 * MM
-
-#: File formats :func:`export_mesh` writes, by suffix.
-MESH_FORMATS = (".stl", ".3mf")
 
 # Seven-segment glyphs: segments a (top), b (top right), c (bottom right), d (bottom),
 # e (bottom left), f (top left), g (middle).
@@ -293,15 +289,12 @@ def _check_tolerance(chord_tolerance: float, joint: HourglassJoint) -> float:
 
 def _build_manifold(joint: HourglassJoint, tol: float, marking: bool, depth: float):
     """The manifold3d solid in mm and some bookkeeping."""
-    import manifold3d as mf
-
     n = circle_segments(joint.end_radius, tol)
     f = _area_scale(n)
     zr = meridian_polygon(joint, tol) / MM
     # (r, z) polygon of the half-section, counter-clockwise, closed on the axis
     pts = [(0.0, zr[0, 0])] + [(f * r, z) for z, r in zr] + [(0.0, zr[-1, 0])]
-    section = mf.CrossSection([np.asarray(pts, dtype=float)])
-    solid = mf.Manifold.revolve(section, circular_segments=n)
+    solid = kernel.revolve(pts, n)
 
     L, h = joint.length / MM, joint.tab_height / MM
     if joint.tab_height > 0:
@@ -324,15 +317,13 @@ def _build_manifold(joint: HourglassJoint, tol: float, marking: bool, depth: flo
                 for x in (-w / 2, w / 2):
                     for y in (-dp / 2, dp / 2):
                         verts.append((x, y, zz))
-            solid = solid + mf.Manifold.hull_points(np.asarray(verts, dtype=float))
+            solid = solid + kernel.hull(verts)
 
     if joint.bore_diameter > 0:
         nb = circle_segments(joint.bore_radius, tol)
         rb = joint.bore_radius / MM * _area_scale(nb)
         zlo, zhi = -h - 1.0, L + h + 1.0
-        bore = mf.Manifold.cylinder(zhi - zlo, rb, rb, circular_segments=nb).translate(
-            [0.0, 0.0, zlo])
-        solid = solid - bore
+        solid = solid - kernel.cylinder(zhi - zlo, rb, nb, z0=zlo)
 
     text, vol = "", 0.0
     if marking:
@@ -349,15 +340,14 @@ def _build_manifold(joint: HourglassJoint, tol: float, marking: bool, depth: flo
         # rectangles) and extrude once, rather than uniting touching boxes in 3D
         contours = [np.array([(u0, v0), (u1, v0), (u1, v1), (u0, v1)]) / MM
                     for u0, u1, v0, v1 in layout.boxes]
-        glyphs = mf.CrossSection(contours, mf.FillRule.NonZero)
-        prism = mf.Manifold.extrude(glyphs, dmm + 0.5)
+        prism = kernel.extrude_polygons(contours, dmm + 0.5)
         cutters = []
         for z_mid in (-0.5 * h, L + 0.5 * h):
             # (u, v, w) -> (x, y, z) = (-u, dp/2 - depth + w, z_mid + v): viewed from +y with
             # z up, the text runs along -x
             m = [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, dp / 2 - dmm], [0.0, 1.0, 0.0, z_mid]]
             cutters.append(prism.transform(np.array(m)))
-        solid = solid - mf.Manifold.batch_boolean(cutters, mf.OpType.Add)
+        solid = solid - kernel.unite(cutters)
         text = layout.text
         vol = marking_volume(joint, depth=depth, text=text)
     return solid, n, len(zr), text, vol
@@ -411,238 +401,11 @@ def mesh_joint(joint: HourglassJoint, *, chord_tolerance: float = DEFAULT_CHORD_
             f"marking_depth must be within (0, tab_depth/2) = (0, {joint.tab_depth / 2 / MM:.3g})"
             f" mm, got {marking_depth!r} m")
     solid, n, m, text, vol = _build_manifold(joint, tol, bool(marking), depth)
-    status = solid.status()
-    if str(status) not in ("Error.NoError", "NoError"):
-        raise GeometryError(f"manifold3d could not build the joint: {status}")
-    out = solid.to_mesh64() if hasattr(solid, "to_mesh64") else solid.to_mesh()
-    vertices = np.asarray(out.vert_properties, dtype=float)[:, :3]
-    faces = np.asarray(out.tri_verts, dtype=np.int64)
+    kernel.check_solid(solid)
+    vertices, faces = kernel.solid_arrays(solid)
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
-    if len(solid.decompose()) != 1:
+    if kernel.body_count(solid) != 1:
         raise GeometryError("the joint solid is not a single body (a bug: please report)")
     return JointMesh(joint=joint, mesh=mesh, chord_tolerance=tol, circular_segments=n,
                      meridian_points=m, marking=text, marking_depth=depth,
                      marking_volume=vol)
-
-
-# ---------------------------------------------------------------------------------- files
-# 3MF is written and read here (zip + XML, per the 3MF Core Specification 1.4,
-# https://github.com/3MFConsortium/spec_core): trimesh's own 3MF code needs networkx, which
-# this package does not depend on.
-_3MF_NS = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
-_3MF_TYPES = (
-    '<?xml version="1.0" encoding="UTF-8"?>\n'
-    '<Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types">'
-    '<Default Extension="rels" '
-    'ContentType="application/vnd.openxmlformats-package.relationships+xml"/>'
-    '<Default Extension="model" '
-    'ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/></Types>')
-_3MF_RELS = (
-    '<?xml version="1.0" encoding="UTF-8"?>\n'
-    '<Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships">'
-    '<Relationship Target="/3D/3dmodel.model" Id="rel0" '
-    'Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/></Relationships>')
-
-
-def threemf_bytes(meshes, *, names=None, title: str = "modten_design") -> bytes:
-    """A 3MF document (bytes) holding one object per mesh, units mm.
-
-    Parameters
-    ----------
-    meshes : sequence of trimesh.Trimesh
-        Vertices in mm, placed where they are (no build transforms).
-    names : sequence of str, optional
-        Object names (default ``part1``, ``part2``...).
-    title : str
-        The model's Title metadata.
-    """
-    import io
-    import zipfile
-    from xml.sax.saxutils import escape, quoteattr
-
-    names = list(names) if names is not None else [f"part{i + 1}" for i in range(len(meshes))]
-    if len(names) != len(meshes):
-        raise ParameterError(f"names has {len(names)} entries for {len(meshes)} meshes")
-    parts = ['<?xml version="1.0" encoding="UTF-8"?>\n',
-             f'<model unit="millimeter" xml:lang="en-US" xmlns="{_3MF_NS}">',
-             f'<metadata name="Title">{escape(title)}</metadata>',
-             '<metadata name="Application">modten_design</metadata><resources>']
-    for k, (mesh, name) in enumerate(zip(meshes, names), start=1):
-        parts.append(f'<object id="{k}" type="model" name={quoteattr(str(name))}><mesh>'
-                     '<vertices>')
-        parts.extend(f'<vertex x="{x:.9g}" y="{y:.9g}" z="{z:.9g}"/>'
-                     for x, y, z in np.asarray(mesh.vertices, dtype=float))
-        parts.append('</vertices><triangles>')
-        parts.extend(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>'
-                     for a, b, c in np.asarray(mesh.faces, dtype=np.int64))
-        parts.append('</triangles></mesh></object>')
-    parts.append('</resources><build>')
-    parts.extend(f'<item objectid="{k}"/>' for k in range(1, len(meshes) + 1))
-    parts.append('</build></model>')
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("[Content_Types].xml", _3MF_TYPES)
-        zf.writestr("_rels/.rels", _3MF_RELS)
-        zf.writestr("3D/3dmodel.model", "".join(parts))
-    return buf.getvalue()
-
-
-def read_3mf(path) -> list:
-    """The meshes of a 3MF file's build items, as ``trimesh.Trimesh`` (mm, transforms applied).
-
-    Reads mesh objects of the core specification (no components, no extensions).
-    """
-    import zipfile
-    import xml.etree.ElementTree as ET
-
-    import trimesh
-
-    from ..errors import DataError
-    path = Path(path)
-    try:
-        with zipfile.ZipFile(path) as zf:
-            rels = ET.fromstring(zf.read("_rels/.rels"))
-            target = None
-            for rel in rels:
-                if rel.get("Type", "").endswith("/3dmodel"):
-                    target = rel.get("Target", "").lstrip("/")
-            root = ET.fromstring(zf.read(target or "3D/3dmodel.model"))
-    except (zipfile.BadZipFile, KeyError, ET.ParseError) as exc:
-        raise DataError(f"not a readable 3MF file: {exc}", path=path) from None
-    ns = {"m": root.tag[1:].split("}")[0]} if root.tag.startswith("{") else {"m": ""}
-    q = (lambda tag: f"m:{tag}") if ns["m"] else (lambda tag: tag)
-    scale = {"millimeter": 1.0, "micron": 1e-3, "centimeter": 10.0, "meter": 1000.0,
-             "inch": 25.4, "foot": 304.8}.get(root.get("unit", "millimeter"))
-    if scale is None:
-        raise DataError(f"unknown 3MF unit {root.get('unit')!r}", path=path)
-    objects = {}
-    for obj in root.iterfind(f"{q('resources')}/{q('object')}", ns):
-        mesh = obj.find(q("mesh"), ns)
-        if mesh is None:
-            continue
-        v = np.array([[float(e.get("x")), float(e.get("y")), float(e.get("z"))]
-                      for e in mesh.iterfind(f"{q('vertices')}/{q('vertex')}", ns)])
-        f = np.array([[int(e.get("v1")), int(e.get("v2")), int(e.get("v3"))]
-                      for e in mesh.iterfind(f"{q('triangles')}/{q('triangle')}", ns)])
-        objects[obj.get("id")] = (v * scale, f)
-    out = []
-    for item in root.iterfind(f"{q('build')}/{q('item')}", ns):
-        if item.get("objectid") not in objects:
-            raise DataError(f"build item refers to a missing mesh object "
-                            f"{item.get('objectid')!r}", path=path)
-        v, f = objects[item.get("objectid")]
-        if item.get("transform"):
-            m = np.array([float(x) for x in item.get("transform").split()]).reshape(4, 3)
-            v = v @ m[:3] + m[3] * scale
-        out.append(trimesh.Trimesh(vertices=v, faces=f, process=False))
-    if not out:
-        raise DataError("no mesh in the 3MF build", path=path)
-    return out
-
-
-def mesh_bytes(mesh, suffix: str, name: str = "joint") -> bytes:
-    if suffix == ".stl":
-        return mesh.export(file_type="stl")
-    if suffix == ".3mf":
-        return threemf_bytes([mesh], names=[name])
-    raise ParameterError(f"mesh file must end in one of {MESH_FORMATS}, got {suffix!r}")
-
-
-def export_mesh(mesh, path, *, force: bool = False) -> Path:
-    """Write a mesh (mm) as binary STL or 3MF, chosen by the file's suffix, atomically.
-
-    Parameters
-    ----------
-    mesh : trimesh.Trimesh or JointMesh
-        Vertices in mm.
-    path : str or Path
-        Ends in ``.stl`` or ``.3mf``.
-    force : bool, keyword-only
-        Overwrite an existing file; without it a ``FileExistsError`` is raised.
-    """
-    from ..files import atomic_write
-
-    name = "joint"
-    if isinstance(mesh, JointMesh):
-        name = f"joint neck {mesh.joint.neck_diameter / MM:.2f} mm"
-        mesh = mesh.mesh
-    path = Path(path)
-    data = mesh_bytes(mesh, path.suffix.lower(), name)
-    return atomic_write(path, data, force=force)
-
-
-def load_mesh(path):
-    """Read an STL or 3MF file back as one ``trimesh.Trimesh`` (mm)."""
-    import trimesh
-
-    path = Path(path)
-    if path.suffix.lower() not in MESH_FORMATS:
-        raise ParameterError(f"mesh file must end in one of {MESH_FORMATS}, got {path.name!r}")
-    if not path.is_file():
-        raise ParameterError(f"mesh file {path} does not exist")
-    if path.suffix.lower() == ".3mf":
-        meshes = read_3mf(path)
-        return meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
-    loaded = trimesh.load(path, force="mesh")
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise GeometryError(f"{path} holds no triangle mesh")
-    return loaded
-
-
-def load_catalog(path) -> tuple[dict, list[HourglassJoint]]:
-    """Read a joint catalog TOML (see ``cad/catalog.toml``).
-
-    Returns
-    -------
-    settings : dict
-        The ``[catalog]`` table (``necks_mm`` list, optional ``chord_tolerance_mm``, ``name``).
-    joints : list of HourglassJoint
-        One per catalog neck, sharing the ``[geometry]`` table (keys in mm as in
-        :meth:`HourglassJoint.to_mm_dict`, without ``neck_diameter_mm``).
-    """
-    from ..errors import DataError
-    from ..limits import MAX_CATALOG, MIN_CHORD_TOL_MM
-    from ..tomlfile import (boolean, check_keys, load_toml, number, number_list, string,
-                            table)
-
-    path = Path(path)
-    if not path.exists():
-        raise ParameterError(f"catalog file {path} does not exist")
-    src = str(path)
-    try:                                # strict types; a DataError naming the file and key
-        data = load_toml(path)          # unreadable, not UTF-8, not TOML: one line
-        check_keys(data, {"catalog", "geometry"}, "the top-level table", src)
-        settings = dict(table(data.get("catalog", {}), "catalog", "the top-level table", src))
-        check_keys(settings, {"name", "necks_mm", "chord_tolerance_mm", "marking",
-                              "description"}, "[catalog]", src)
-        for key in ("name", "description"):
-            if key in settings:
-                string(settings[key], key, "[catalog]", src)
-        if "marking" in settings:
-            boolean(settings["marking"], "marking", "[catalog]", src)
-        if "chord_tolerance_mm" in settings:
-            number(settings["chord_tolerance_mm"], "chord_tolerance_mm", "[catalog]", src,
-                   lo=MIN_CHORD_TOL_MM, hi=1.0, why="finer meshes take gigabytes")
-        if "necks_mm" not in settings:
-            raise DataError("[catalog] needs a non-empty list necks_mm", path=path)
-        necks = number_list(settings["necks_mm"], "necks_mm", "[catalog]", src,
-                            max_len=MAX_CATALOG, positive=True, hi=1000.0, why="mm")
-        geometry = dict(table(data.get("geometry", {}), "geometry", "the top-level table",
-                              src))
-    except ParameterError as exc:
-        raise DataError(str(exc)) from None
-    seen = [n for i, n in enumerate(necks) if any(abs(n - m) < 5e-3 for m in necks[:i])]
-    if seen:
-        raise DataError(f"necks_mm in [catalog] lists {seen[0]:g} mm twice (its files would "
-                        "have one name)", path=path)
-
-    if "neck_diameter_mm" in geometry:
-        raise DataError("[geometry] must not set neck_diameter_mm: the necks come from "
-                        "[catalog] necks_mm", path=path)
-    joints = []
-    for neck in necks:
-        try:
-            joints.append(HourglassJoint.from_mm_dict({**geometry, "neck_diameter_mm": neck}))
-        except ParameterError as exc:
-            raise DataError(f"{exc}", path=path) from None
-    return settings, joints

@@ -29,6 +29,7 @@ from ..errors import ParameterError
 from ..joint import HourglassJoint
 from ..joint import TPU_95A, Material
 from ..units import DEG, MM
+from . import kernel
 
 __all__ = ["PrintReport", "check_print", "section_area", "count_bodies", "measure_neck", "wall_thickness",
            "overhang_angles", "ORIENTATIONS", "DEFAULT_BEND_LIMIT"]
@@ -147,12 +148,6 @@ def count_bodies(mesh) -> int:
     return int(connected_components(graph, directed=False)[0])
 
 
-def _to_manifold(mesh):
-    import manifold3d as mf
-    return mf.Manifold(mf.Mesh(vert_properties=np.asarray(mesh.vertices, dtype=np.float32),
-                               tri_verts=np.asarray(mesh.faces, dtype=np.uint32)))
-
-
 def wall_thickness(mesh, *, opposite_within: float = 30.0 * DEG) -> np.ndarray:
     """Local wall thickness at every facet, mm (manifold3d ray casts).
 
@@ -174,7 +169,7 @@ def wall_thickness(mesh, *, opposite_within: float = 30.0 * DEG) -> np.ndarray:
     -------
     (n_faces,) float array, mm (inf where no wall was crossed).
     """
-    solid = _to_manifold(mesh)
+    solid = kernel.solid_from_mesh(mesh.vertices, mesh.faces)
     centroids = np.asarray(mesh.triangles_center, dtype=float)
     normals = np.asarray(mesh.face_normals, dtype=float)
     reach = float(np.linalg.norm(mesh.extents)) * 2.0
@@ -184,12 +179,12 @@ def wall_thickness(mesh, *, opposite_within: float = 30.0 * DEG) -> np.ndarray:
     origins = centroids - start * normals
     ends = centroids - reach * normals
     for i in range(len(centroids)):
-        hits = solid.ray_cast(origins[i].tolist(), ends[i].tolist())
+        hits = kernel.ray_hits(solid, origins[i], ends[i])
         if not hits:
             continue
-        first = min(hits, key=lambda h: h.distance)
-        if -float(np.dot(first.normal, normals[i])) >= cos_lim:
-            out[i] = start + first.distance * (reach - start)
+        distance, normal = hits[0]
+        if -float(np.dot(normal, normals[i])) >= cos_lim:
+            out[i] = start + distance * (reach - start)
     return out
 
 
