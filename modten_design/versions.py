@@ -50,9 +50,12 @@ class Supported:
 SUPPORTED: dict[str, Supported] = {s.distribution: s for s in (
     Supported("numpy", "numpy", "1.24", "2.4.6"),
     Supported("scipy", "scipy", "1.10", "1.17.1"),
-    Supported("casadi", "casadi", "3.6", "3.8.2"),
+    # 3.6.0's IPOPT plugin loads the system's libgfortran.so.5, absent on a plain machine
+    # ("Plugin 'ipopt' is not found"); 3.6.1 and later carry their own
+    Supported("casadi", "casadi", "3.6.1", "3.8.2"),
     Supported("trimesh", "trimesh", "4.0", "5.2.5"),
-    Supported("manifold3d", "manifold3d", "2.4", "4.0.0"),
+    # ray casts (the print check's wall thickness) came with 3.5
+    Supported("manifold3d", "manifold3d", "3.5", "4.0.0"),
     Supported("matplotlib", "matplotlib", "3.7", "3.11.2"),
     Supported("scikit-fem", "skfem", "10.0", "12.0.2"),
     Supported("tqdm", "tqdm", "4.60", "4.70.2"),

@@ -4,7 +4,7 @@ Every manifold3d call of the package goes through here, so that a change of its 
 releases is met in one place and the rest of ``cad/`` reads the same on every supported release.
 The releases differ where it matters to us:
 
-- manifold3d 2.x and 3.x take ``circular_segments=`` for revolutions and cylinders; 4.0 renamed
+- manifold3d 3.x takes ``circular_segments=`` for revolutions and cylinders; 4.0 renamed
   it ``quality=`` (an int there is still the number of segments in a full circle).  Both take the
   count as the second (revolve) and fourth (cylinder) positional argument, so it is passed
   positionally here.
@@ -120,15 +120,7 @@ def body_count(solid) -> int:
 
 def ray_hits(solid, origin, end) -> list[tuple[float, np.ndarray]]:
     """Where the segment origin → end crosses the surface: (fraction along it, facet normal),
-    nearest first.  Needs manifold3d >= 3.3 (ray casts)."""
-    if not hasattr(solid, "ray_cast"):
-        import manifold3d
-
-        from ..errors import DependencyError
-
-        raise DependencyError(
-            f"wall thickness needs ray casts, which manifold3d {_version(manifold3d)} lacks: "
-            "pip install 'manifold3d>=3.3'")
+    nearest first.  (Ray casts came with manifold3d 3.5, the supported floor.)"""
     hits = solid.ray_cast(list(map(float, origin)), list(map(float, end)))
     return sorted(((float(h.distance), np.asarray(h.normal, dtype=float)) for h in hits),
                   key=lambda t: t[0])
