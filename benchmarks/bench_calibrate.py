@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from modten_design.inverse import calibrate, expand_fit, synthetic_measurements
-from modten_design.inverse.calibration_problem import CalibrationProblem
+from modten_design.calibration import calibrate, expand_fit, synthetic_measurements
+from modten_design.calibration.problem import CalibrationProblem
 from modten_design.resources import bundled_path
 from modten_design.robot import load_robot
 from modten_design.units import DEG

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from modten_design.inverse import LoadCase, PointTarget, design_necks
+from modten_design.design import design_necks
+from modten_design.inverse import LoadCase, PointTarget
 from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
 from modten_design.statics import solve_shape
 from modten_design.stiffness import StiffnessLaw

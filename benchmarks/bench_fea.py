@@ -91,7 +91,8 @@ def jobs_compare(out_path) -> dict:
 
 def bc_study(out_path) -> dict:
     """The comparison table of fea_data/README.md, from the shipped sets."""
-    from modten_design.inverse import evaluate_design, load_task
+    from modten_design.design import load_task
+    from modten_design.inverse import evaluate_design
     from modten_design.stiffness import (PUBLISHED_RANGE, FeaCurve, fit_joint_stiffness,
                                          fit_stiffness_law, paper_law, read_fea)
     from modten_design.units import MM, NMM_PER_DEG
@@ -158,7 +159,7 @@ def bc_study(out_path) -> dict:
     truth = next((n for n in laws if n.startswith("tendon P=0 N")), None)
     if truth is not None:
         task = load_task(HERE.parent / "examples" / "reach_switch.toml")
-        from modten_design.inverse import design_necks
+        from modten_design.design import design_necks
         design = design_necks(task.robot.with_(stiffness_law=paper_law()), task.cases,
                               **task.options)
         printed = design.robot.with_(stiffness_law=laws[truth])

@@ -19,7 +19,7 @@ from modten_design.plotting.stiffness import plot_stiffness_law  # noqa: E402
 from modten_design.robot import load_robot  # noqa: E402
 from modten_design.statics import solve_shape  # noqa: E402
 from modten_design.stiffness import compare_laws, fit_joint_stiffness  # noqa: E402
-from modten_design.inverse import design_task, load_task  # noqa: E402
+from modten_design.design import design_task, load_task  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 IMG = ROOT / "docs" / "img"

@@ -149,7 +149,7 @@ def _design_step(task_path, out, law, force):
     """Design the reach-switch task with the law of step 1; returns (robot, summary, files)."""
     from .plotting.design import plot_design_case
     from .robot import save_robot
-    from .inverse import design_task, load_task
+    from .design import design_task, load_task
 
     task = load_task(task_path)
     task = replace(task, robot=task.robot.with_(stiffness_law=law))

@@ -890,7 +890,7 @@ NB03 = [
     under T1 = 1 N.
     """),
     code("""
-    from modten_design.inverse import closed_form_stiffness
+    from modten_design.design import closed_form_stiffness
     from modten_design.robot import load_robot
     from modten_design.statics import solve_shape
     from modten_design.units import DEG, MM, NMM_PER_DEG
@@ -920,7 +920,8 @@ NB03 = [
     (`stats["init"]`), so it only has to confirm it.
     """),
     code("""
-    from modten_design.inverse import LoadCase, PointTarget, design_necks
+    from modten_design.design import design_necks
+    from modten_design.inverse import LoadCase, PointTarget
 
     curl = LoadCase("curl", tensions=tension, gravity=False,
                     targets=tuple(PointTarget(i, check.tops[i], name=f"top {i + 1}")
@@ -943,7 +944,7 @@ NB03 = [
     0.5 mm catalog. A task file says all that.
     """),
     code("""
-    from modten_design.inverse import design_task, load_task
+    from modten_design.design import design_task, load_task
 
     task = load_task(EXAMPLES / "reach_switch.toml")
     print(task.description)
@@ -1606,7 +1607,7 @@ NB06 = [
     """),
     code("""
     import modten_design as mtd
-    from modten_design.inverse import measurements_to_toml, synthetic_measurements
+    from modten_design.calibration import measurements_to_toml, synthetic_measurements
     from modten_design.units import DEG, MM
 
     designed = mtd.load_robot(EXAMPLES / "modten10.toml")
@@ -1691,7 +1692,8 @@ NB06 = [
     forward solves.
     """),
     code("""
-    from modten_design.inverse import LoadCase, evaluate_design, find_tensions, load_task
+    from modten_design.design import load_task
+    from modten_design.inverse import LoadCase, evaluate_design, find_tensions
 
     task = load_task(EXAMPLES / "reach_switch.toml")
     press = task.cases[0]

@@ -133,6 +133,33 @@ def test_no_cycle_between_packages():
     assert cycle is None, " -> ".join(cycle) + "\n" + "\n".join(where)
 
 
+def test_the_inverse_core_sits_below_design_and_calibration():
+    """``inverse/`` (the shared NLP core and tension finding) imports neither of its users;
+    design and calibration are siblings above it and import each other not at all."""
+    below = {"inverse": {"design", "calibration"}, "design": {"calibration"},
+             "calibration": {"design"}}
+    bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
+           for path, module, imports in GRAPH if _unit(module) in below
+           for target, _, line in imports if _unit(target) in below[_unit(module)]]
+    assert not bad, "\n".join(bad)
+    assert {"design", "calibration"} <= set(_package_edges()["cli"])
+
+
+def test_no_module_of_a_package_is_named_by_a_prefix():
+    """Files named by a common prefix (``inverse/calibration_*.py`` were six) are a package
+    asking to exist: within a package, no three modules share a ``word_`` prefix."""
+    bad = []
+    for pkg in sorted(p for p in PKG.iterdir() if (p / "__init__.py").is_file()):
+        stems = [f.stem for f in pkg.glob("*.py") if f.stem != "__init__"]
+        prefixes = {}
+        for stem in stems:
+            if "_" in stem.strip("_"):
+                prefixes.setdefault(stem.strip("_").split("_")[0], []).append(stem)
+        bad += [f"{pkg.name}/: {', '.join(sorted(v))}" for k, v in prefixes.items()
+                if len(v) >= 3]
+    assert not bad, "\n".join(bad)
+
+
 def test_the_cycle_finder_finds_a_cycle():
     assert _find_cycle({"a": {"b": ""}, "b": {"c": ""}, "c": {"a": ""}}) == ["a", "b", "c", "a"]
     assert _find_cycle({"a": {"b": ""}, "b": {"c": ""}}) is None

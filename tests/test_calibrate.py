@@ -9,9 +9,9 @@ import pytest
 
 from modten_design.cli import main
 from modten_design.errors import ParameterError
-from modten_design.inverse import (calibrate, expand_fit, load_measurements,
-                                   measurements_to_toml, synthetic_measurements)
-from modten_design.inverse.calibration_problem import CalibrationProblem
+from modten_design.calibration import (calibrate, expand_fit, load_measurements,
+                                       measurements_to_toml, synthetic_measurements)
+from modten_design.calibration.problem import CalibrationProblem
 from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon, load_robot
 from modten_design.units import DEG, MM
 

@@ -245,15 +245,15 @@ def test_finding_1_a_designed_robot_reproduces_its_design(tmp_path, capsys, monk
 def test_finding_2_a_swallowed_interrupt_is_never_a_result(tmp_path, capsys, monkeypatch):
     """casadi catches Ctrl-C inside IPOPT and returns a status: the command still ends as
     interrupted (130), prints no result and writes nothing."""
-    import modten_design.inverse as inverse
+    import modten_design.design as design
     from modten_design import interrupts
 
-    real = inverse.design_task
+    real = design.design_task
 
     def swallowed(*a, **kw):
         interrupts._state["signal"] = 2        # caught by our handler, swallowed by casadi
         return real(*a, **kw)
-    monkeypatch.setattr(inverse, "design_task", swallowed)
+    monkeypatch.setattr(design, "design_task", swallowed)
     _law_file(tmp_path)
     (tmp_path / "robot.toml").write_text(ROBOT_WITH_LAW)
     (tmp_path / "task.toml").write_text(TASK_TWO_CASES)

@@ -7,9 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from modten_design.inverse import (DirectionTarget, KeepOut, LoadCase, PointTarget,
-                                  WaypointsTarget, closed_form_stiffness, design_necks,
-                                  strain_bend_limit)
+from modten_design.design import closed_form_stiffness, design_necks, strain_bend_limit
+from modten_design.inverse import DirectionTarget, KeepOut, LoadCase, PointTarget, WaypointsTarget
 from modten_design.errors import ParameterError
 from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Sphere, Tendon
 from modten_design.statics import solve_shape
@@ -301,7 +300,7 @@ def test_tolerance_report_agrees_with_perturbed_forward_solves(robust_designs, w
 
 
 def test_orthogonal_corners_are_balanced():
-    from modten_design.inverse.robust import orthogonal_corners
+    from modten_design.design.robust import orthogonal_corners
 
     for n, samples in ((3, 4), (10, 4), (5, 20)):
         S = orthogonal_corners(n, samples, np.random.default_rng(1))
@@ -312,7 +311,7 @@ def test_orthogonal_corners_are_balanced():
 
 
 def test_worst_corner_search_matches_enumeration():
-    from modten_design.inverse.robust import worst_corner
+    from modten_design.design.robust import worst_corner
 
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -496,7 +495,7 @@ def test_nonlinear_joint_robots_are_refused():
 def test_merge_types_groups_necks_within_the_print_tolerance():
     from hypothesis import given, settings, strategies as st
 
-    from modten_design.inverse import merge_types
+    from modten_design.design import merge_types
 
     tol = 0.1 * MM
 
@@ -590,7 +589,7 @@ def test_load_case_holds_every_load_and_the_optimiser_sees_them():
 
 
 def test_options_object_gives_the_same_design_as_keywords():
-    from modten_design.inverse import DesignOptions
+    from modten_design.design import DesignOptions
 
     true = make_robot([6.0, 6.0, 4.0, 4.0])
     s = solve_shape(true, tensions={"T1": 2.0})

@@ -54,7 +54,7 @@ def _robot_keys():
 
 
 def _task_keys():
-    from modten_design.inverse import task
+    from modten_design.design import task
     return {
         "task.top": task._TOP, "task.stiffness": task._STIFFNESS, "task.design": task._DESIGN,
         "task.limits": task._LIMITS, "task.manufacturing": task._MANUF, "task.case": task._CASE,
@@ -86,7 +86,7 @@ def _table_keys():
 
 
 def _measurement_keys():
-    from modten_design.inverse import measurements
+    from modten_design.calibration import measurements
     return {"measurements.top": measurements._TOP, "measurements.pose": measurements._POSE,
             "measurements.marker": measurements._MARKER}
 

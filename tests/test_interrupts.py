@@ -244,7 +244,7 @@ def test_casadi_swallows_ctrl_c_and_the_flag_still_tells():
 
 def test_a_design_after_a_swallowed_interrupt_raises(tmp_path):
     """The library itself stops: design_necks checks IPOPT's status through the flag."""
-    from modten_design.inverse import design_task, load_task
+    from modten_design.design import design_task, load_task
 
     (tmp_path / "robot.toml").write_text(ROBOT)
     (tmp_path / "task.toml").write_text(TASK)

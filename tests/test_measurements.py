@@ -8,7 +8,7 @@ import pytest
 
 from modten_design.cli import main
 from modten_design.errors import ModtenError
-from modten_design.inverse import load_measurements
+from modten_design.calibration import load_measurements
 from modten_design.robot import load_robot
 from modten_design.resources import bundled_path
 
@@ -230,7 +230,7 @@ def test_the_bundled_example_reads_and_says_it_is_synthetic():
 def _random_set(data):
     """A random measurement set for the 10-module robot (hypothesis strategies)."""
     from hypothesis import strategies as st
-    from modten_design.inverse import JointAngleData, Marker, MeasurementSet, Pose
+    from modten_design.calibration import JointAngleData, Marker, MeasurementSet, Pose
     n_poses = data.draw(st.integers(1, 4))
     num = st.floats(-500, 500, allow_nan=False, width=32)
     poses = []
@@ -260,7 +260,7 @@ def test_writer_and_reader_round_trip(tmp_path):
     (to the writer's 6 decimals)."""
     from hypothesis import HealthCheck, given, settings
     from hypothesis import strategies as st
-    from modten_design.inverse import measurements_to_toml
+    from modten_design.calibration import measurements_to_toml
 
     robot = load_robot(ROBOT)
     path = tmp_path / "rt.toml"

@@ -161,7 +161,7 @@ def test_robot_file_bytes_raise_only_modten_errors(raw, folder):
 @settings(max_examples=80, **SETTINGS)
 @given(data=st.data())
 def test_task_reader_raises_only_modten_errors(data, folder):
-    from modten_design.inverse import task_from_dict
+    from modten_design.design import task_from_dict
     d = _mutate(TASK, data)
     _only_modten_errors(task_from_dict, d, source="fuzz_task.toml", base_dir=folder)
 

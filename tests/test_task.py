@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modten_design.errors import ParameterError
-from modten_design.inverse import load_task
+from modten_design.design import load_task
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -236,7 +236,8 @@ def test_retuning_a_printed_robot_restores_its_target():
     """Every neck printed 0.1 mm thin makes the robot softer: at the designed tension the tip
     axis overshoots; the re-tuned (lower) tension puts it back (one knob, one target
     coordinate, so exactly)."""
-    from modten_design.inverse import DirectionTarget, design_necks, evaluate_design
+    from modten_design.design import design_necks
+    from modten_design.inverse import DirectionTarget, evaluate_design
 
     robot = make_robot([6.0, 5.0, 4.0], n_tendons=1)
     s = solve_shape(robot, tensions={"T1": 1.5})
@@ -301,7 +302,8 @@ def test_a_reach_around_finds_the_tension_that_meets_the_targets(start):
     shape).  The scan of forward solves over the tension's range finds it; the answer is
     checked by an independent forward solve and is never worse than the start.  ``start``:
     3 N with no tension limit, or the task's own free range (0.2-5 N, limit 10 N)."""
-    from modten_design.inverse import evaluate_design, load_task
+    from modten_design.design import load_task
+    from modten_design.inverse import evaluate_design
     from modten_design.resources import bundled_path
     from modten_design.units import DEG
 

@@ -65,7 +65,7 @@ def register(sub):
 
 
 def run(args):
-    from ..inverse import calibrate, check_fit_names, load_measurements
+    from ..calibration import calibrate, check_fit_names, load_measurements
     from ..robot import load_robot
 
     if args.output:
@@ -82,7 +82,7 @@ def run(args):
     usable = cal.identifiable and cal.success
     wrote = []
     if args.output and (usable or args.force_unidentifiable):
-        from ..inverse import write_calibrated_robot
+        from ..calibration import write_calibrated_robot
         command = (f"modten calibrate {args.robot} {args.measurements} --fit {args.fit}"
                    + (f" --sections {args.sections}" if args.sections else ""))
         write_calibrated_robot(cal, args.output, force=args.force, command=command)

@@ -45,7 +45,7 @@ def register(sub):
 
 
 def run(args):
-    from ..inverse import design_task, load_task
+    from ..design import design_task, load_task
 
     task = load_task(args.task)
     out = Path(args.outdir) if args.outdir else None

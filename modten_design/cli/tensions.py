@@ -64,7 +64,7 @@ def tensions_toml(result, task_name: str, robot_name: str) -> str:
 
 
 def run(args):
-    from ..inverse import load_task, tensions_task
+    from ..design import load_task, tensions_task
 
     task = load_task(args.task)
     robot = None

@@ -1,5 +1,7 @@
 """Load cases prepared for one robot structure: the model, its parameter vector, the planar
-axis, the contact candidates of wrap and keep-out obstacles; and the forward solve of a case.
+axis, the contact candidates of wrap and keep-out obstacles; the forward solve of a case; and
+the free tendons' values per case (:class:`FreeLoads`), shared by neck design and tension
+finding.
 """
 from __future__ import annotations
 
@@ -8,10 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..units import MM
 from .targets import LoadCase
 
 __all__ = ["PreparedCase", "prepare_case", "forward_solve", "case_tensions", "case_pulls",
-           "resolved_loads", "check_targets"]
+           "resolved_loads", "check_targets", "FreeLoads"]
 
 
 @dataclass(eq=False)
@@ -168,3 +171,30 @@ def check_targets(robot, cases):
                                          f"{m + 1 if isinstance(m, int) else m} is not in 1..{n}")
         for nm in c.tendons:
             robot.tendon(nm)
+
+
+@dataclass(frozen=True)
+class FreeLoads:
+    """The free tendons' values per case: tensions (N) and pulls (mm), arrays in the
+    prepared cases' ``free`` / ``free_pulls`` order."""
+
+    tensions: list
+    pulls_mm: list
+
+    @classmethod
+    def midpoints(cls, pcs) -> "FreeLoads":
+        return cls([np.array([0.5 * sum(pc.case.free_tensions[nm]) for nm in pc.free])
+                    for pc in pcs],
+                   [np.array([0.5 * sum(pc.case.free_pulls[nm]) / MM for nm in pc.free_pulls])
+                    for pc in pcs])
+
+    def tension_dict(self, pcs) -> dict:
+        """case -> {tendon: N} for the cases with free tensions."""
+        return {pc.case.name: dict(zip(pc.free, map(float, self.tensions[ci])))
+                for ci, pc in enumerate(pcs) if pc.free}
+
+    def pull_dict(self, pcs) -> dict:
+        """case -> {tendon: m} for the cases with free pulls."""
+        return {pc.case.name: {nm: float(v) * MM for nm, v in zip(pc.free_pulls,
+                                                                  self.pulls_mm[ci])}
+                for ci, pc in enumerate(pcs) if pc.free_pulls}

@@ -40,10 +40,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..units import DEG, MM
-from .cases import check_targets, prepare_case
+from .cases import FreeLoads, check_targets, prepare_case
 from .evaluate import evaluate_design
 from .nlp import EquilibriumNLP, NLPLimits, NLPObjective
-from .stages import FreeLoads
 from .targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, LoadCase
 
 __all__ = ["find_tensions", "TensionResult", "RETUNE"]

@@ -17,7 +17,7 @@ axes, rad); per marker, predicted − measured position (m, in the measurement f
 through the fitted base rotation); per prior, (θ − mean)/sd.  They are written once, as
 casadi expressions of the forward outputs (:meth:`CalibrationProblem.residual_expressions`),
 which this method evaluates with their Jacobians and ``calibrate(method="nlp")`` puts into
-the shared :class:`~.nlp.EquilibriumNLP`.
+the shared :class:`~modten_design.inverse.nlp.EquilibriumNLP`.
 """
 from __future__ import annotations
 
@@ -26,8 +26,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError
-from .calibration_params import base_rotation, parameter_map
-from .cases import prepare_case
+from ..inverse.cases import prepare_case
+from .params import base_rotation, parameter_map
 
 __all__ = ["CalibrationProblem", "PoseStats"]
 

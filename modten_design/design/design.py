@@ -1,13 +1,13 @@
 """Shape programming: choose the neck diameters so that the robot takes the shapes a task needs.
 
 :func:`design_necks` is a nonlinear program solved with IPOPT through casadi
-(:class:`~.nlp.EquilibriumNLP`).  Its decisions are the neck diameters (through the stiffness
-law ``k(d)``, bounded by the law's fitted range and the printable range), optionally some
-tendon tensions, and, per load case, the joint coordinates, the tensions of
-displacement-controlled tendons and the contact forces on objects to wrap.  The equilibrium of
-every load case (the equations :func:`~modten_design.statics.solve_shape` solves) is an
-equality constraint; targets enter a weighted least-squares objective scaled by their
-tolerances; keep-out obstacles, joint bend limits and tension limits are inequality
+(:class:`~modten_design.inverse.EquilibriumNLP`).  Its decisions are the neck diameters
+(through the stiffness law ``k(d)``, bounded by the law's fitted range and the printable
+range), optionally some tendon tensions, and, per load case, the joint coordinates, the
+tensions of displacement-controlled tendons and the contact forces on objects to wrap.  The
+equilibrium of every load case (the equations :func:`~modten_design.statics.solve_shape`
+solves) is an equality constraint; targets enter a weighted least-squares objective scaled by
+their tolerances; keep-out obstacles, joint bend limits and tension limits are inequality
 constraints.
 
 The design runs as stages (:mod:`.stages`): the continuous NLP, the robust refinement
@@ -44,17 +44,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import ParameterError
+from ..inverse.cases import FreeLoads, check_targets, prepare_case
+from ..inverse.evaluate import ForwardCheck
+from ..inverse.targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
 from ..units import MM
-from .cases import check_targets, prepare_case
 from .catalog import kmeans1d, round_to_catalog
 from .closed_form import closed_form_init, strain_bend_limit
-from .evaluate import ForwardCheck
 from .lengths import search_lengths
 from .options import DesignOptions
 from .results import ContinuousOptimum, Design, DesignStats, merge_types
 from .robust import SearchObjective, refine_worst_case, scenarios_for
-from .stages import DesignProblem, FreeLoads, groups_from, solve_continuous
-from .targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
+from .stages import DesignProblem, groups_from, solve_continuous
 from .tolerance import tolerance_report
 
 __all__ = ["design_necks"]

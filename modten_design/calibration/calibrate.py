@@ -1,25 +1,26 @@
 """Calibrate the model from measured shapes: :func:`calibrate`.
 
-A weighted least-squares fit of model parameters (:mod:`.calibration_params`: stiffness
+A weighted least-squares fit of model parameters (:mod:`.params`: stiffness
 scales, necks as built, tendon routing, capstan friction, tendon zero offsets and axial
 compliance, segment mass, base rotation) to measured poses (:mod:`.measurements`: joint
 angles and/or marker positions with their standard deviations).
 
 Calibration is the third user of the shared equilibrium-constrained inverse problem, after
 neck design and tension finding: every pose is a load case (:meth:`Pose.load_case`,
-prepared by :func:`~.cases.prepare_case` as theirs are), the decisions are model
-parameters mapped onto the model's parameter blocks (:func:`~.calibration_params.
+prepared by :func:`~modten_design.inverse.cases.prepare_case` as theirs are), the decisions
+are model parameters mapped onto the model's parameter blocks (:func:`~.params.
 parameter_map`), and the objective compares the shapes with the measurements
 (:meth:`CalibrationProblem.residual_expressions`, one definition).  Two ways to solve it:
 
 * ``method="implicit"`` (default): the equilibria eliminated by warm-started forward solves,
   a bounded trust-region Gauss–Newton/Levenberg–Marquardt (scipy's ``least_squares``,
   ``trf``) on the few parameters with the exact Jacobian ``J = ∂r/∂Y · dY/dθ + ∂r/∂θ``,
-  ``dq/dθ = −(∂E/∂z)⁻¹ ∂E/∂p ∂p/∂θ`` (:mod:`.calibration_problem`).  A calibration has 3–5
+  ``dq/dθ = −(∂E/∂z)⁻¹ ∂E/∂p ∂p/∂θ`` (:mod:`.problem`).  A calibration has 3–5
   parameters against hundreds of equilibrium unknowns, so this leaves a tiny, well-scaled
   problem; the forward solver's active set also handles tendons that go slack.
-* ``method="nlp"``: the equilibria as constraints of :class:`~.nlp.EquilibriumNLP` with the
-  parameters as a :class:`~.nlp.ParameterBlock` (:mod:`.calibration_nlp`), by IPOPT.
+* ``method="nlp"``: the equilibria as constraints of
+  :class:`~modten_design.inverse.EquilibriumNLP` with the parameters as a
+  :class:`~modten_design.inverse.ParameterBlock` (:mod:`.nlp`), by IPOPT.
 
 Either way the statistics below come from the implicit Jacobian at the optimum.
 
@@ -40,9 +41,9 @@ import numpy as np
 
 from ..errors import ConvergenceError, ParameterError
 from ..units import DEG, MM
-from .calibration_params import expand_fit
-from .calibration_problem import CalibrationProblem, PoseStats
 from .measurements import MeasurementSet, check_measurements, load_measurements
+from .params import expand_fit
+from .problem import CalibrationProblem, PoseStats
 
 __all__ = ["Calibration", "FitRMSE", "calibrate", "CONDITION_LIMIT", "STRONG_CORRELATION",
            "METHODS"]
@@ -142,7 +143,7 @@ class Calibration:
     def base_rotation(self):
         """The fitted base rotation R (3, 3) (identity if not fitted): a point x of the base
         frame is at R x in the measurement frame."""
-        from .calibration_params import base_rotation
+        from .params import base_rotation
         ang = [0.0, 0.0, 0.0]
         for p in self.parameters:
             if p.group == "base_rotation":
@@ -236,7 +237,7 @@ def _fit(problem, theta0, poses, method, max_nfev):
     ``method``; both minimise the same residuals (:meth:`CalibrationProblem.
     residual_expressions`) and priors."""
     if method == "nlp":
-        from .calibration_nlp import fit_nlp
+        from .nlp import fit_nlp
         theta, sol = fit_nlp(problem, theta0, poses, max_iter=max(50, 10 * max_nfev))
         return theta, sol.success, f"IPOPT: {sol.status}", sol.nit, sol.nit
     theta, res = _least_squares(problem, theta0, poses, max_nfev)
@@ -342,7 +343,7 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     ----------
     robot : Robot
     measurements : MeasurementSet or path
-        A measurement set (:func:`~modten_design.inverse.load_measurements`) or its file.
+        A measurement set (:func:`~modten_design.calibration.load_measurements`) or its file.
         The poses are taken to be free of contact (the robot's obstacles are left out of
         their solves and kept in the calibrated robot).
     fit : str or sequence of str
@@ -364,7 +365,7 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
         equilibria eliminated by warm-started forward solves, a bounded trust-region
         Gauss–Newton on the few parameters with the exact Jacobian from the implicit
         function theorem.  "nlp": the shared equilibrium-constrained NLP of design and
-        tension finding (:mod:`.calibration_nlp`): the parameters and every pose's
+        tension finding (:mod:`.nlp`): the parameters and every pose's
         equilibrium solved at once by IPOPT.  Both reach the same optimum (a test holds
         them to 1e-3 of a standard error on a synthetic fit); the implicit method is the
         default because it is faster (``python benchmarks/bench_calibrate.py``, 10 modules,

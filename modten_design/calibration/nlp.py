@@ -1,13 +1,14 @@
 """Calibration as the shared equilibrium-constrained NLP (``calibrate(..., method="nlp")``).
 
-The same weighted least squares as the implicit-function method (:mod:`.calibrate`), posed
-on :class:`~.nlp.EquilibriumNLP` like neck design and tension finding: the fitted values are
-one :class:`~.nlp.ParameterBlock` (scaled by each parameter's typical size), mapped onto the
-model's parameter blocks by :func:`~.calibration_params.parameter_map`; every pose's
-equilibrium (prepared as a load case by :func:`~.cases.prepare_case`) is a block of
-equality constraints; the residuals are :meth:`CalibrationProblem.residual_expressions`, the
-definitions the implicit method evaluates; the priors are the block's penalty.  IPOPT solves
-for the parameters and every pose's equilibrium at once.
+The same weighted least squares as the implicit-function method (:mod:`.calibrate`), posed on
+:class:`~modten_design.inverse.EquilibriumNLP` like neck design and tension finding: the fitted
+values are one :class:`~modten_design.inverse.ParameterBlock` (scaled by each parameter's
+typical size), mapped onto the model's parameter blocks by :func:`~.params.parameter_map`;
+every pose's equilibrium (prepared as a load case by
+:func:`~modten_design.inverse.cases.prepare_case`) is a block of equality constraints; the
+residuals are :meth:`CalibrationProblem.residual_expressions`, the definitions the implicit
+method evaluates; the priors are the block's penalty.  IPOPT solves for the parameters and
+every pose's equilibrium at once.
 
 Pulled tendons are taken as taut (their length constraint is an equality, with a tension
 ≥ 0); the implicit method's forward solves also handle a tendon that goes slack.
@@ -18,8 +19,8 @@ import math
 
 import numpy as np
 
-from .calibration_params import parameter_map
-from .nlp import EquilibriumNLP, NLPLimits, NLPObjective, ParameterBlock
+from ..inverse.nlp import EquilibriumNLP, NLPLimits, NLPObjective, ParameterBlock
+from .params import parameter_map
 
 __all__ = ["calibration_nlp", "fit_nlp"]
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..inverse.nlp import LengthVariables
 from ..units import MM
-from .nlp import LengthVariables
 from .results import LengthSearch
 
 __all__ = ["search_lengths"]

@@ -1,4 +1,4 @@
-"""The options of :func:`~modten_design.inverse.design_necks`, grouped and checked once."""
+"""The options of :func:`~modten_design.design.design_necks`, grouped and checked once."""
 from __future__ import annotations
 
 import math
@@ -7,8 +7,8 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 from ..errors import ParameterError
+from ..inverse.targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
 from ..units import MM
-from .targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
 
 __all__ = ["DesignOptions", "DISCRETE_METHODS", "ROBUST_OPTIONS"]
 
@@ -18,7 +18,7 @@ ROBUST_OPTIONS = (None, "expected", "worst")
 
 @dataclass(frozen=True)
 class DesignOptions:
-    """Every option of :func:`~modten_design.inverse.design_necks` (see there; SI units).
+    """Every option of :func:`~modten_design.design.design_necks` (see there; SI units).
 
     ``DesignOptions(catalog=..., max_types=3)`` can be passed as ``options=`` and keywords
     of ``design_necks`` override its fields.

@@ -136,11 +136,12 @@ class Pose:
         return f"Pose({self.name!r}: {', '.join(loads) or 'gravity'}; {', '.join(what)})"
 
     def load_case(self):
-        """The pose's loads as a :class:`~.targets.LoadCase` (no targets: what was measured
-        is compared by the calibration's residuals), so a pose's equilibrium is prepared
-        as every load case's is (:func:`~.cases.prepare_case`).  Pulls stay as measured
-        (from ``pull_zero``); a fitted zero offset is applied in the parameter map."""
-        from .targets import LoadCase
+        """The pose's loads as a :class:`~modten_design.inverse.LoadCase` (no targets: what
+        was measured is compared by the calibration's residuals), so a pose's equilibrium is
+        prepared as every load case's is (:func:`~modten_design.inverse.cases.prepare_case`).
+        Pulls stay as measured (from ``pull_zero``); a fitted zero offset is applied in the
+        parameter map."""
+        from ..inverse.targets import LoadCase
         return LoadCase(self.name, tensions=dict(self.tensions) or None,
                         pulls=dict(self.pulls) or None,
                         gravity=True if self.gravity is None else tuple(self.gravity),

@@ -101,7 +101,7 @@ class Task:
     robot_path : Path or None
     cases : tuple of LoadCase
     options : dict
-        Keyword arguments for :func:`~modten_design.inverse.design_necks`.
+        Keyword arguments for :func:`~modten_design.design.design_necks`.
     description : str
     """
 
@@ -150,7 +150,7 @@ def _obstacle(o, where, source):
 
 
 def _target(t, where, source, n):
-    from .targets import (DirectionTarget, KeepOut, PointTarget, TouchTarget,
+    from ..inverse.targets import (DirectionTarget, KeepOut, PointTarget, TouchTarget,
                           WaypointsTarget, WrapTarget)
 
     if not isinstance(t, dict):
@@ -223,7 +223,7 @@ def _named(d, key, where, source, robot, *, scale=1.0, pair=False):
 
 def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
     """Build a :class:`Task` from the parsed TOML (see the module docstring)."""
-    from .targets import LoadCase
+    from ..inverse.targets import LoadCase
     from ..robot import load_robot
 
     if not isinstance(d, dict):
@@ -448,7 +448,7 @@ def load_task(path) -> Task:
 
 
 def design_task(task: Task, *, progress=None, **overrides):
-    """Run :func:`~modten_design.inverse.design_necks` on a task (``overrides`` win)."""
+    """Run :func:`~modten_design.design.design_necks` on a task (``overrides`` win)."""
     from .design import design_necks
 
     opts = {**task.options, **overrides}
@@ -459,7 +459,7 @@ def tensions_task(task: Task, *, robot=None, retune="all", progress=None):
     """Run :func:`~modten_design.inverse.find_tensions` on a task: its cases, limits and
     tolerances, on ``robot`` (default the task's; e.g. the designed, printed or calibrated
     robot, which must have the task robot's modules and tendons)."""
-    from .tensions import find_tensions
+    from ..inverse.tensions import find_tensions
 
     if robot is None:
         robot = task.robot

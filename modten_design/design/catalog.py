@@ -14,8 +14,8 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..interrupts import raise_if_interrupted
+from ..inverse.evaluate import vector_jacobian
 from ..units import MM
-from .evaluate import vector_jacobian
 from .results import CatalogRun
 
 __all__ = ["kmeans1d", "local_search", "bonmin", "round_to_catalog"]

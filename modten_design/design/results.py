@@ -6,9 +6,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..inverse.evaluate import PENALTY
+from ..inverse.targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
 from ..units import DEG, MM, NMM_PER_DEG
-from .evaluate import PENALTY
-from .targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE, PRINT_TOLERANCE
 from .tolerance import ToleranceReport
 
 __all__ = ["Design", "DesignStats", "CatalogRun", "LengthSearch", "ContinuousOptimum",
@@ -180,7 +180,7 @@ def merge_types(necks, tolerance=PRINT_TOLERANCE):
 
 @dataclass(frozen=True, eq=False)
 class Design:
-    """Result of :func:`~modten_design.inverse.design_necks`.
+    """Result of :func:`~modten_design.design.design_necks`.
 
     Attributes
     ----------

@@ -6,10 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..inverse.evaluate import error_vector, vector_jacobian
+from ..inverse.targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE
 from ..units import DEG, MM
-from .evaluate import error_vector, vector_jacobian
 from .robust import worst_corner
-from .targets import DEFAULT_DIRECTION_TOLERANCE, DEFAULT_TOLERANCE
 
 __all__ = ["ToleranceReport", "tolerance_report"]
 
@@ -148,7 +148,7 @@ def tolerance_report(check, necks, free_tensions, base_results, *, delta, monte_
     {tendon: N}) and forward-solved ``base_results``: sensitivities by central differences of
     forward solves, linearised worst case and RMS under ±``delta`` on every neck, and
     ``monte_carlo`` forward-solved samples of uniform neck errors.  ``check``: the
-    :class:`~.evaluate.ForwardCheck` of the design's cases."""
+    :class:`~modten_design.inverse.evaluate.ForwardCheck` of the design's cases."""
     counter = check.counter
     start = counter[0]
     n = len(necks)

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..inverse.evaluate import vector_jacobian
 from ..units import MM
-from .evaluate import vector_jacobian
 
 __all__ = ["orthogonal_corners", "worst_corner", "scenarios_for", "RobustInfo",
            "refine_worst_case", "SearchObjective"]

@@ -12,40 +12,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..inverse.cases import FreeLoads, case_pulls, case_tensions, forward_solve
+from ..inverse.evaluate import Evaluation, ForwardCheck
+from ..inverse.nlp import EquilibriumNLP, NeckVariables, NLPLimits, NLPObjective, NLPSolution
 from ..units import MM
-from .cases import case_pulls, case_tensions, forward_solve
-from .evaluate import Evaluation, ForwardCheck
-from .nlp import EquilibriumNLP, NeckVariables, NLPLimits, NLPObjective, NLPSolution
 from .options import DesignOptions
 
-__all__ = ["DesignProblem", "FreeLoads", "Candidate", "solve_continuous", "groups_from"]
-
-
-@dataclass(frozen=True)
-class FreeLoads:
-    """The free tendons' values per case: tensions (N) and pulls (mm), arrays in the
-    prepared cases' ``free`` / ``free_pulls`` order."""
-
-    tensions: list
-    pulls_mm: list
-
-    @classmethod
-    def midpoints(cls, pcs) -> "FreeLoads":
-        return cls([np.array([0.5 * sum(pc.case.free_tensions[nm]) for nm in pc.free])
-                    for pc in pcs],
-                   [np.array([0.5 * sum(pc.case.free_pulls[nm]) / MM for nm in pc.free_pulls])
-                    for pc in pcs])
-
-    def tension_dict(self, pcs) -> dict:
-        """case -> {tendon: N} for the cases with free tensions."""
-        return {pc.case.name: dict(zip(pc.free, map(float, self.tensions[ci])))
-                for ci, pc in enumerate(pcs) if pc.free}
-
-    def pull_dict(self, pcs) -> dict:
-        """case -> {tendon: m} for the cases with free pulls."""
-        return {pc.case.name: {nm: float(v) * MM for nm, v in zip(pc.free_pulls,
-                                                                  self.pulls_mm[ci])}
-                for ci, pc in enumerate(pcs) if pc.free_pulls}
+__all__ = ["DesignProblem", "Candidate", "solve_continuous", "groups_from"]
 
 
 @dataclass(eq=False)

@@ -1,0 +1,64 @@
+"""Calibration: a robot model's parameters fitted to measured poses.
+
+Measurement files (:mod:`.measurements`), the fitted parameters (:mod:`.params`), the
+equilibrium-constrained fit (:mod:`.problem`, :mod:`.nlp`, :mod:`.calibrate`), the calibrated
+robot file (:mod:`.robotfile`) and synthetic measurements for tests and examples
+(:mod:`.synthetic`).  A measured pose is a load case of :mod:`modten_design.inverse`.
+"""
+from __future__ import annotations
+
+from .measurements import (  # noqa: F401
+    JointAngleData,
+    Marker,
+    Pose,
+    MeasurementSet,
+    load_measurements,
+    measurements_from_dict,
+    check_measurements,
+    PULL_ZEROS,
+)
+from .params import (  # noqa: F401
+    FitParameter,
+    FIT_GROUPS,
+    check_fit_names,
+    expand_fit,
+    default_sections,
+)
+from .calibrate import (  # noqa: F401
+    Calibration,
+    FitRMSE,
+    calibrate,
+    CONDITION_LIMIT,
+)
+from .robotfile import (  # noqa: F401
+    calibration_table,
+    write_calibrated_robot,
+)
+from .synthetic import (  # noqa: F401
+    synthetic_measurements,
+    measurements_to_toml,
+)
+
+__all__ = [
+    'JointAngleData',
+    'Marker',
+    'Pose',
+    'MeasurementSet',
+    'load_measurements',
+    'measurements_from_dict',
+    'check_measurements',
+    'PULL_ZEROS',
+    'FitParameter',
+    'FIT_GROUPS',
+    'check_fit_names',
+    'expand_fit',
+    'default_sections',
+    'Calibration',
+    'FitRMSE',
+    'calibrate',
+    'CONDITION_LIMIT',
+    'calibration_table',
+    'write_calibrated_robot',
+    'synthetic_measurements',
+    'measurements_to_toml',
+]
