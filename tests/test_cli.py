@@ -351,7 +351,7 @@ def test_finding_8_xml_names_are_well_formed(tmp_path):
     from modten_design.exchange import robot_to_mjcf, robot_to_urdf
     from modten_design.robot import robot_from_dict
     from test_cli_fuzz import ROBOT
-    import tomllib
+    tomllib = __import__("tomllib" if sys.version_info >= (3, 11) else "tomli")
     robot = robot_from_dict(tomllib.loads(ROBOT))
     from dataclasses import replace
     robot = robot.with_(name="bad\x01\x1b[31mname", tendons=tuple(

@@ -3,6 +3,7 @@ find_tensions, which must recover those loads (necks fixed); unreachable targets
 are reported honestly.  Small robots, no gravity, an explicit power law."""
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -183,7 +184,7 @@ point_mm = [{', '.join(f'{v:.9f}' for v in point_mm)}]
 
 
 def test_cli_tensions_json_and_output_file(tmp_path, capsys):
-    import tomllib
+    tomllib = __import__("tomllib" if sys.version_info >= (3, 11) else "tomli")
 
     from modten_design.cli import main
     from modten_design.robot import load_robot
