@@ -16,7 +16,8 @@ from pathlib import Path
 from .errors import ParameterError
 
 __all__ = ["load_toml", "check_keys", "number", "numbers", "integer", "string", "boolean",
-           "table", "tables", "number_list", "MAX_MAGNITUDE"]
+           "table", "tables", "number_list", "expect_shape", "check_shapes", "key_path",
+           "MAX_MAGNITUDE"]
 
 #: Largest magnitude any plain number of an input file may have (a plausibility bound: no
 #: length, mass, force or stiffness of a printed robot comes near it, in any unit of a key).
@@ -63,10 +64,95 @@ def _show(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+#: The container shapes :func:`expect_shape` checks, with the article of their name.
+_SHAPES = {"table": ("a table", dict), "list": ("a list", (list, tuple)),
+           "array of tables": ("an array of tables", list)}
+
+
+def key_path(key, where: str = "") -> str:
+    """The key path of ``key`` inside the table ``where``, as a user reads it.
+
+    ``where`` is how the readers name a table in their messages (``[defaults]``,
+    ``[[tendon]] #2``, ``the top-level table``); the path drops the TOML brackets:
+    ``key_path("law", "[stiffness]") == "stiffness.law"``, ``key_path("joint") == "joint"``.
+
+    Examples
+    --------
+    >>> key_path("radius_mm", "[[tendon]] #2")
+    'tendon #2.radius_mm'
+    >>> key_path("stiffness", "the top-level table")
+    'stiffness'
+    """
+    where = str(where).strip()
+    if where in ("", "the top-level table"):
+        return str(key)
+    return f"{where.replace('[', '').replace(']', '')}.{key}"
+
+
+def expect_shape(value, shape: str, path: str, source: str, *, error=ParameterError):
+    """Refuse ``value`` unless it has ``shape`` ("table", "list" or "array of tables").
+
+    The one shape check of every reader: it runs before any value is looked at, and the
+    message names the file and the key path, ``g.toml: joint: expected a table, got 5``.
+    The items of an array of tables are checked too (``tendon #2: expected a table``).
+
+    Parameters
+    ----------
+    value : object
+        What the parser gave for the key.
+    shape : {"table", "list", "array of tables"}
+    path : str
+        The key path (:func:`key_path`), or a table's name for the whole file.
+    source : str
+        The file (or ``"<dict>"``).
+    error : type
+        The ModtenError subclass raised (ParameterError; DataError for data files).
+
+    Returns
+    -------
+    object
+        ``value``, unchanged.
+
+    Examples
+    --------
+    >>> expect_shape(5, "table", "joint", "g.toml")
+    Traceback (most recent call last):
+    ...
+    modten_design.errors.ParameterError: g.toml: joint: expected a table, got 5
+    """
+    name, kind = _SHAPES[shape]
+    if isinstance(value, bool) or not isinstance(value, kind):
+        got = _show(value) if not isinstance(value, (dict, list, tuple)) else \
+            f"{_SHAPE_OF.get(type(value), type(value).__name__)} {_show(value)}"
+        raise error(f"{source}: {path}: expected {name}, got {got}")
+    if shape == "array of tables":
+        for i, item in enumerate(value, 1):
+            if not isinstance(item, dict):
+                raise error(f"{source}: {path} #{i}: expected a table, got {_show(item)}")
+    return value
+
+
+def check_shapes(table: dict, shapes: dict, where: str, source: str, *,
+                 error=ParameterError) -> None:
+    """:func:`expect_shape` for every key of ``shapes`` (key -> shape) that ``table`` holds.
+
+    A reader declares the shape of each of its container keys once (``{"tendon": "array of
+    tables", "gravity": "list", ...}``) and calls this before it reads a value, so that a
+    new key only needs its line in that map.
+    """
+    expect_shape(table, "table", key_path("", where).rstrip(".") or "the file", source,
+                 error=error)
+    for key, shape in shapes.items():
+        if key in table:
+            expect_shape(table[key], shape, key_path(key, where), source, error=error)
+
+
+_SHAPE_OF = {dict: "a table", list: "a list", tuple: "a list"}
+
+
 def check_keys(table, allowed, where: str, source: str) -> None:
     """Refuse a table that is not a table, or that holds a key outside ``allowed``."""
-    if not isinstance(table, dict):
-        raise ParameterError(f"{source}: {where} must be a table, got {_show(table)}")
+    expect_shape(table, "table", key_path("", where).rstrip(".") or "the file", source)
     for key in table:
         if key not in allowed:
             close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
@@ -180,20 +266,12 @@ def boolean(value, key: str, where: str, source: str) -> bool:
 
 def table(value, key: str, where: str, source: str) -> dict:
     """A table (``[key]`` or ``key = {...}``), not a scalar or a list."""
-    if not isinstance(value, dict):
-        raise ParameterError(f"{source}: {key} in {where} must be a table, got {_show(value)}")
-    return value
+    return expect_shape(value, "table", key_path(key, where), source)
 
 
 def tables(value, key: str, where: str, source: str, *, max_len: int | None = None) -> list:
     """An array of tables (``[[key]]``): a list whose items are all tables."""
-    if not isinstance(value, list):
-        raise ParameterError(f"{source}: {key} in {where} must be an array of tables "
-                             f"([[{key}]]), got {_show(value)}")
-    for i, item in enumerate(value, 1):
-        if not isinstance(item, dict):
-            raise ParameterError(f"{source}: {key} #{i} in {where} must be a table, got "
-                                 f"{_show(item)}")
+    expect_shape(value, "array of tables", key_path(key, where), source)
     if max_len is not None and len(value) > max_len:
         raise ParameterError(f"{source}: {key} in {where} has {len(value)} entries; at most "
                              f"{max_len} are allowed")

@@ -584,10 +584,24 @@ case("mesh-joint-folder", ["mesh", "joint", "--neck", "4.5", "-o", "adir"], GEO,
 for id, text, names in [
         ("string", 'end_diameter_mm = "12"\n', "end_diameter_mm"),
         ("bool", "end_diameter_mm = true\n", "end_diameter_mm"),
-        ("unknown", "end_diametr_mm = 12.0\n", "end_diametr_mm"),
+        ("unknown", "end_diametr_mm = 12.0\n", r"g\.toml: unknown key 'end_diametr_mm'"),
         ("not-toml", "end_diameter_mm = = 1\n", "g.toml"),
         ("huge", "end_diameter_mm = 1e300\n", "end_diameter_mm"),
         ("not-utf8", b"end_diameter_mm = 12.0 # \xff\n", "g.toml")]:
+    case(f"mesh-geometry-{id}", ["mesh", "joint", "--neck", "4.5", "-o", "j.stl", "--geometry",
+                                 "g.toml"], {"g.toml": text}, names)
+# the shape before the values: a number where a table belongs; the file and key path named
+for id, text, names in [
+        ("joint-scalar", "joint = 5\n", r"^modten mesh joint: error: g\.toml: joint: expected a "
+                                        r"table, got 5$"),
+        ("joint-list", "joint = [1, 2]\n", r"g\.toml: joint: expected a table, got a list"),
+        ("joint-and-more", "joint = {length_mm = 24.0}\nend_diameter_mm = 12.0\n",
+         r"g\.toml: unknown key 'end_diameter_mm' in the top-level table"),
+        ("joint-unknown", "[joint]\nend_diam_mm = 12.0\n",
+         r"g\.toml: unknown key 'end_diam_mm' in \[joint\] \(did you mean 'end_diameter_mm'"),
+        ("length-bool", "length_mm = true\n", r"g\.toml: length_mm in .* number, got True"),
+        ("profile-number", "profile = 3\n", r"g\.toml: profile in .* string, got 3"),
+        ("profile-bogus", 'profile = "spline"\n', r"g\.toml: profile in .* 'arc'")]:
     case(f"mesh-geometry-{id}", ["mesh", "joint", "--neck", "4.5", "-o", "j.stl", "--geometry",
                                  "g.toml"], {"g.toml": text}, names)
 
@@ -670,23 +684,23 @@ FEA = {"sample.csv": SAMPLE.read_text() if SAMPLE.is_file() else "", "afile": "x
        "bad.csv": "stretch,stress_mpa\n1.0,abc\n", "g.toml": 'end_diameter_mm = "12"\n',
        "old": None, "old/neck_4.0mm.csv": TABLE}
 for id, extra, names in [
-        ("step-tiny", ["--step-deg", "1e-9"], "step.deg"),
-        ("step-zero", ["--step-deg", "0"], "step.deg"),
-        ("step-nan", ["--step-deg", "nan"], "step.deg"),
-        ("max-angle-huge", ["--max-angle-deg", "1000"], "max.angle"),
-        ("max-angle-negative", ["--max-angle-deg", "-3"], "max.angle"),
-        ("substeps-zero", ["--substeps", "0"], "substeps"),
-        ("substeps-huge", ["--substeps", "1000000"], "substeps"),
+        ("step-tiny", ["--step-deg", "1e-9"], "--step-deg"),
+        ("step-zero", ["--step-deg", "0"], "--step-deg"),
+        ("step-nan", ["--step-deg", "nan"], "--step-deg"),
+        ("max-angle-huge", ["--max-angle-deg", "1000"], "--max-angle-deg"),
+        ("max-angle-negative", ["--max-angle-deg", "-3"], "--max-angle-deg"),
+        ("substeps-zero", ["--substeps", "0"], "--substeps"),
+        ("substeps-huge", ["--substeps", "1000000"], "--substeps"),
         ("material-bogus", ["--material", "bogus"], "--material"),
         ("material-not-utf8", ["--material", "m.csv"], "m.csv"),
         ("material-bad", ["--material", "bad.csv"], "bad.csv"),
         ("poisson-big", ["--material", "sample.csv", "--poisson", "0.6"], "poisson"),
         ("poisson-nan", ["--material", "sample.csv", "--poisson", "nan"], "poisson"),
         ("geometry-string", ["--geometry", "g.toml"], "end_diameter_mm"),
-        ("jobs-zero", ["--jobs", "0"], "jobs"),
+        ("jobs-zero", ["--jobs", "0"], "--jobs"),
         ("tendon-radius-negative", ["--bc", "tendon", "--tendon-radius-mm", "-1"],
-         "tendon.radius"),
-        ("preload-nan", ["--bc", "tendon", "--preload-n", "nan"], "preload"),
+         "--tendon-radius-mm"),
+        ("preload-nan", ["--bc", "tendon", "--preload-n", "nan"], "--preload-n"),
         ("bore-nan", ["--bore", "nan"], "--bore")]:
     case(f"fea-sweep-{id}", ["fea", "sweep", "--necks", "4", "--quality", "coarse", "-o", "fo",
                              *extra], FEA, names)
@@ -697,6 +711,32 @@ for id, necks, names in [("repeated", "4,4", "--necks"), ("reversed", "7:3:0.5",
                           "--necks")]:
     case(f"fea-sweep-necks-{id}", ["fea", "sweep", f"--necks={necks}", "-o", "fo"], FEA,
          names)
+# material curves that cannot define a hyperelastic law: one line naming the file (and line)
+for id, text, extra, names in [
+        ("one-point", "stretch,stress_mpa\n1.1,0.5\n", [],
+         r"m\.csv: a neo-hookean fit \(1 constant\) needs at least 3 points in tension"),
+        ("negative-in-tension", "stretch,stress_mpa\n1.0,0\n1.1,-0.5\n1.2,-1.0\n1.3,-1.4\n",
+         [], r"m\.csv, line 3: tension \(stretch > 1\) needs stress > 0"),
+        ("falling", "stretch,stress_mpa\n1.0,0\n1.1,0.5\n1.2,1.0\n1.3,0.6\n1.4,0.7\n", [],
+         r"m\.csv, line 5: stress must increase with stretch"),
+        ("mooney-three", "stretch,stress_mpa\n1.1,0.5\n1.2,1.0\n1.3,1.4\n",
+         ["--model", "mooney-rivlin"], r"m\.csv: a mooney-rivlin fit .* at least 4 points"),
+        ("repeated-stretch", "stretch,stress_mpa\n1.1,0.5\n1.1,0.5\n1.1,0.5\n", [],
+         r"m\.csv: .* at least 3 points in tension at distinct stretches"),
+        ("stretch-huge", "stretch,stress_mpa\n1.1,0.5\n1.2,1\n50,3\n", [],
+         r"m\.csv, line 4: stretch 50 is outside"),
+        ("stress-in-pa-as-mpa", "strain_pct,stress_mpa\n0,0\n10,2e6\n20,4e6\n30,6e6\n", [],
+         r"m\.csv, line 3: stress .* beyond any elastomer"),
+        ("compression-pulls", "stretch,stress_mpa\n0.8,1\n1.1,2\n1.2,3\n1.3,4\n", [],
+         r"m\.csv, line 2: compression")]:
+    case(f"fea-sweep-material-{id}", ["fea", "sweep", "--necks", "4", "--material", "m.csv",
+                                      "-o", "fo", *extra], {"m.csv": text}, names)
+# the quoted case exactly: the flag as typed, not the library's argument name
+case("fea-sweep-step-deg-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg", "0", "-o",
+                                     "fo"], {}, r"^modten fea sweep: error: --step-deg must be")
+case("fea-sweep-max-angle-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg", "1e-9",
+                                      "-o", "fo"], {},
+     r"--max-angle-deg / --step-deg gives .* \(raise --step-deg\)")
 case("fea-sweep-output-file", ["fea", "sweep", "--necks", "4", "-o", "afile"], FEA, "afile")
 case("fea-sweep-table-exists", ["fea", "sweep", "--necks", "4", "-o", "old"], FEA,
      "neck_4.0mm.csv")

@@ -107,8 +107,11 @@ def test_fit_errors():
         fit_hyperelastic([1.1, 1.2], [1e5])
     with pytest.raises(ParameterError, match="poisson"):
         fit_hyperelastic([1.1, 1.2], [1e5, 2e5], poisson=0.5)
+    # a curve that rises in tension but whose Mooney-Rivlin fit has mu = 2(C10 + C01) < 0
+    lam = np.linspace(1.1, 1.5, 5)
     with pytest.raises(ParameterError, match="shear modulus"):
-        fit_hyperelastic([1.1, 1.2], [-1e5, -2e5])
+        fit_hyperelastic(lam, uniaxial_stress(MooneyRivlin(1e6, -1.05e6, 1e9), lam),
+                         model="mooney-rivlin")
     with pytest.raises(ParameterError, match="c01"):
         NeoHookean(c10=1e6, c01=1e5, bulk_modulus=1e8)
     with pytest.raises(ParameterError, match="bulk_modulus"):
@@ -139,8 +142,61 @@ def test_reader_errors_name_file_line_and_column(tmp_path):
     p.write_text("stretch,stress_mpa\n1.1,0.5\n1.2,oops\n")
     with pytest.raises(DataError, match=r"bad\.csv, line 3, column 'stress_mpa'"):
         read_uniaxial_csv(p)
+    p.write_text("stretch,stress_mpa\n1.0,0\n1.1,0.5\n1.2,-1.0\n1.3,1.4\n")  # implausible
+    with pytest.raises(DataError, match=r"bad\.csv, line 4: tension"):
+        read_uniaxial_csv(p)
+    p.write_text("stretch,stress_mpa\n1.1,0.5\n")               # too few for the model
+    with pytest.raises(DataError, match=r"bad\.csv: a neo-hookean fit"):
+        fit_uniaxial_csv(p)
     p.write_text("stretch,stress_mpa\n")
     with pytest.raises(DataError, match="no data rows"):
         read_uniaxial_csv(p)
     with pytest.raises(DataError, match="cannot read"):
         read_uniaxial_csv(tmp_path / "missing.csv")
+
+
+def test_a_curve_needs_enough_tension_points_for_its_model():
+    from modten_design.fea.hyperelastic import min_tension_points
+    nh = NeoHookean(c10=4.4e6, bulk_modulus=1e9)
+    for model, need in (("neo-hookean", 3), ("mooney-rivlin", 4)):
+        assert min_tension_points(model) == need
+        lam = np.linspace(1.05, 1.5, need)
+        fit_hyperelastic(lam, uniaxial_stress(nh, lam), model=model)       # just enough
+        # one fewer, even with extra points at stretch 1 or repeated stretches: refused
+        short = np.r_[1.0, lam[:-1], lam[-2]]
+        with pytest.raises(ParameterError, match=f"{model} fit .* at least {need} points in "
+                                                 f"tension at distinct stretches > 1, got "
+                                                 f"{need - 1}"):
+            fit_hyperelastic(short, uniaxial_stress(nh, short), model=model)
+
+
+def test_a_curve_must_rise_in_tension_within_the_noise():
+    nh = NeoHookean(c10=4.4e6, bulk_modulus=1e9)
+    lam = np.linspace(1.0, 1.8, 33)
+    p = uniaxial_stress(nh, lam)
+    # a drop of 4 % of the largest stress is scatter; the fit takes it
+    wobbly = p.copy()
+    wobbly[20] = p[19] - 0.04 * p.max()
+    assert fit_hyperelastic(lam, wobbly).model.c10 == pytest.approx(4.4e6, rel=0.02)
+    falling = p.copy()
+    falling[25:] = p[24] - 0.1 * p.max()           # past a peak: not a hyperelastic curve
+    with pytest.raises(ParameterError, match="stress must increase with stretch"):
+        fit_hyperelastic(lam, falling)
+    with pytest.raises(ParameterError, match=r"tension \(stretch > 1\) needs stress > 0"):
+        fit_hyperelastic(lam, -p)
+    with pytest.raises(ParameterError, match="compression"):
+        fit_hyperelastic(np.r_[0.8, lam], np.r_[1e6, p])
+    with pytest.raises(ParameterError, match="beyond any elastomer"):
+        fit_hyperelastic(lam, p * 1e6)             # MPa read as Pa the other way round
+    with pytest.raises(ParameterError, match="stretch 50 is outside"):
+        fit_hyperelastic(np.r_[lam, 50.0], np.r_[p, 2 * p.max()])
+
+
+def test_the_formats_page_states_the_points_each_model_needs():
+    import re
+    from pathlib import Path
+    from modten_design.fea.hyperelastic import MODEL_CONSTANTS, min_tension_points
+    page = (Path(__file__).resolve().parents[1] / "docs" / "formats.md").read_text()
+    section = page.split("## Uniaxial tension test (CSV)", 1)[1].split("\n## ", 1)[0]
+    rows = dict(re.findall(r"^\| `([\w-]+)` \| [^|]+ \| (\d+) \|$", section, re.M))
+    assert rows == {m: str(min_tension_points(m)) for m in MODEL_CONSTANTS}

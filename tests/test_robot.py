@@ -181,8 +181,8 @@ def test_stiffness_table_law_file_and_fea_data(tmp_path):
     (lambda d: d.update(name="r\x1b[0m"), r"name in the top-level table .* control"),
     (lambda d: d.update(stiffness={"kind": "bogus"}), r"bad.toml: kind in \[stiffness\] must"),
     (lambda d: d.update(stiffness={"fea_data": ["a"]}), r"fea_data in \[stiffness\] .* string"),
-    (lambda d: d.update(stiffness=5), r"stiffness in the top-level table must be a table"),
-    (lambda d: d.update(tendon=5), r"tendon in the top-level table must be an array of tables"),
+    (lambda d: d.update(stiffness=5), r"stiffness: expected a table, got 5"),
+    (lambda d: d.update(tendon=5), r"tendon: expected an array of tables, got 5"),
     (lambda d: d.update(gravity=[0.0, 0.0, 1e5]), r"gravity .* <= 1000"),
 ])
 def test_nonsense_is_refused_with_the_reason(mutate, match):

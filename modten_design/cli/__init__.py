@@ -93,7 +93,7 @@ def main(argv=None) -> int:
     except ModtenError as exc:
         if interrupted() is not None:      # e.g. a solver that failed because of it
             return _interrupted(name, plan)
-        _say(f"modten {name}: error: {_one_line(exc)}")
+        _say(f"modten {name}: error: {as_typed(_one_line(exc), parser, args, argv)}")
         return 2
     except FileExistsError as exc:
         _say(f"modten {name}: error: {_one_line(exc)}")
@@ -131,6 +131,43 @@ def _interrupted(name, plan) -> int:
 #: argparse destinations of the second-level commands (``stiffness fit``, ``mesh joint``)
 _SUBCOMMAND_KEYS = ("stiffness_command", "fea_command", "mesh_command", "export_command",
                     "calibrate_command", "workspace_command", "tensions_command")
+
+
+def as_typed(message: str, parser, args, argv=None) -> str:
+    """``message`` with the library's argument names turned into the options as typed.
+
+    The library names its keyword arguments (``step_deg must be > 0``); the user typed an
+    option (``--step-deg 0``).  A message that starts with the destination of one of the
+    command's options is about the arguments: every destination in it becomes its option,
+    spelled as on the command line (``-o`` or ``--output``; the long form if not given).
+    Other messages (a file's key, a solver) are left as they are.
+    """
+    import re
+    words = _options_of(parser, args, sys.argv[1:] if argv is None else list(argv))
+    first = re.match(r"\w+", message)
+    if not words or first is None or first.group(0) not in words or \
+            message[first.end():first.end() + 1] in (".", "/", "-"):
+        return message
+    pattern = r"(?<![\w\-./'\"])(" + "|".join(map(re.escape, sorted(words, key=len,
+                                                                     reverse=True))) + \
+        r")(?![\w\-/'\"]|\.\w)"
+    return re.sub(pattern, lambda m: words[m.group(1)], message)
+
+
+def _options_of(parser, args, argv) -> dict:
+    """``{dest: option}`` of the options of the command ``args`` ran (its parsers' path)."""
+    typed = {a.split("=", 1)[0] for a in argv if isinstance(a, str) and a.startswith("-")}
+    out: dict = {}
+    while parser is not None:
+        child = None
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                child = action.choices.get(getattr(args, action.dest, None) or "")
+            elif action.option_strings and action.dest not in ("help", "version"):
+                given = [o for o in action.option_strings if o in typed]
+                out[action.dest] = given[0] if given else max(action.option_strings, key=len)
+        parser = child
+    return out
 
 
 def _one_line(exc) -> str:

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..units import DEG, MM
-from ._common import RawDefaultsFormatter, atomic_write, check_writable, parse_assignments, \
-    print_json
+from ._common import RawDefaultsFormatter, atomic_write, check_writable, lazy_help, \
+    parse_assignments, print_json
 
 # option name -> HourglassJoint field (all mm on the command line)
 _GEOMETRY_OPTIONS = {
@@ -46,9 +46,10 @@ def add_geometry_options(p):
                              ("--tab-tip", "tab_tip_width", "dovetail tip width"),
                              ("--tab-depth", "tab_depth", "dovetail depth (along y)"),
                              ("--nozzle", "nozzle_width", "printer nozzle width")):
-        g.add_argument(opt, type=float, metavar="MM", help=f"{text} ({_reference(field)})")
+        g.add_argument(opt, type=float, metavar="MM", help=lazy_help(
+            lambda text=text, field=field: f"{text} ({_reference(field)})"))
     g.add_argument("--profile", choices=("arc", "cosine"),
-                   help=f"meridian shape ({_reference('profile')})")
+                   help=lazy_help(lambda: f"meridian shape ({_reference('profile')})"))
 
 
 def _add_mesh_options(p):
@@ -80,12 +81,14 @@ def geometry_changes(args) -> dict:
 
     changes = {}
     if args.geometry:
-        data = _read_toml(args.geometry)
-        data = data.get("joint", data)
-        data = {k: v for k, v in data.items() if k != "neck_diameter_mm"}
-        base = HourglassJoint.from_mm_dict({**data, "neck_diameter_mm": 1.0})
-        changes.update({k: getattr(base, k) for k in HourglassJoint.__dataclass_fields__
-                        if k != "neck_diameter"})
+        from ..tomlfile import check_keys, table
+        data, where = _read_toml(args.geometry), "the top-level table"
+        if "joint" in data:            # the fields at the top, or in a [joint] table
+            check_keys(data, {"joint"}, where, args.geometry)
+            data, where = table(data["joint"], "joint", where, args.geometry), "[joint]"
+        data = {k: v for k, v in data.items() if k != "neck_diameter_mm"}   # --neck gives it
+        changes.update(HourglassJoint.changes_from_mm(data, source=args.geometry,
+                                                      where=where))
     for opt, field in _GEOMETRY_OPTIONS.items():
         value = getattr(args, opt)
         if value is not None:

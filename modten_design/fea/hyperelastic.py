@@ -34,7 +34,8 @@ from ..joint import Material
 
 __all__ = ["NeoHookean", "MooneyRivlin", "HyperelasticFit", "MODELS",
            "from_material", "uniaxial_stress", "fit_hyperelastic", "read_uniaxial_csv",
-           "fit_uniaxial_csv", "drucker_unstable"]
+           "fit_uniaxial_csv", "drucker_unstable", "check_uniaxial_curve", "min_tension_points",
+           "MODEL_CONSTANTS", "MAX_STRETCH", "MAX_STRESS", "NOISE_FRACTION"]
 
 MODELS = ("neo-hookean", "mooney-rivlin")
 
@@ -283,6 +284,105 @@ def drucker_unstable(model, stretch_range, samples: int = 200) -> list:
     return out
 
 
+#: The constants each model fits.  A fit needs two points in tension more than it has
+#: constants (:func:`min_tension_points`): with as many points as constants any curve is
+#: matched exactly, and the residual could not tell a law that fits from one that does not.
+MODEL_CONSTANTS = {"neo-hookean": 1, "mooney-rivlin": 2}
+
+#: Largest stretch of a uniaxial table: 1000 % strain, beyond the elongation at break of
+#: the most extensible silicone rubbers (980 %, Smooth-On Ecoflex 00-50; docs/references.md,
+#: "Plausibility bounds of a uniaxial test"); TPU breaks far below it (82 % across layers,
+#: :data:`modten_design.joint.TPU_95A`).
+MAX_STRETCH = 11.0
+
+#: Largest nominal stress magnitude of a uniaxial table, Pa: 1 GPa is over a hundred times
+#: the strength of printed TPU 95A (6.4 MPa across layers, UltiMaker data sheet) and far
+#: above any rubber's (tens of MPa, Treloar 1975); a larger value is a unit slip.
+MAX_STRESS = 1e9
+
+#: How far a point of a measured curve may fall against the trend (below zero in tension,
+#: below the highest stress at a smaller stretch), as a fraction of the curve's largest
+#: stress: five times the 1 % force error of a class 1 testing machine (ISO 7500-1).
+NOISE_FRACTION = 0.05
+
+
+def min_tension_points(model: str) -> int:
+    """The fewest tension points (distinct stretches > 1) a fit of ``model`` accepts:
+    its number of constants plus two (neo-Hookean 3, Mooney–Rivlin 4).
+
+    >>> min_tension_points("neo-hookean"), min_tension_points("mooney-rivlin")
+    (3, 4)
+    """
+    if model not in MODEL_CONSTANTS:
+        raise ParameterError(f"model must be one of {MODELS}, got {model!r}")
+    return MODEL_CONSTANTS[model] + 2
+
+
+def check_uniaxial_curve(stretch, stress, model: str | None = None, *, path=None,
+                         lines=None) -> None:
+    """Refuse a uniaxial curve that cannot define a hyperelastic law.
+
+    The curve must be in range (0 < λ <= :data:`MAX_STRETCH`, |P| <= :data:`MAX_STRESS`),
+    pull in tension (P > 0 where λ > 1) and push in compression (P < 0 where λ < 1), and its
+    stress must increase with the stretch (a stable solid).  Test data are noisy: a stress may
+    lie below zero in tension, or below the highest stress at a smaller stretch, by at most
+    :data:`NOISE_FRACTION` of the curve's largest stress.  With ``model``, the curve must
+    also hold enough tension points for that model (:func:`min_tension_points`).
+
+    Parameters
+    ----------
+    stretch, stress : array_like, shape (n,)
+        λ (dimensionless) and the nominal stress (Pa), finite.
+    model : str or None
+        The model to be fitted, for the count of points.
+    path, lines : optional
+        The file and the line of each point: the error is then a DataError naming them
+        (a ParameterError naming the curve otherwise).
+    """
+    lam = np.asarray(stretch, dtype=float).ravel()
+    p = np.asarray(stress, dtype=float).ravel()
+
+    def fail(message, i=None):
+        if path is None:
+            raise ParameterError(f"uniaxial curve (stretch, stress): {message}")
+        line = None if (i is None or lines is None) else int(lines[i])
+        raise DataError(message, path=path, line=line)
+
+    mpa = lambda x: f"{x / 1e6:.6g} MPa"  # noqa: E731
+    for i in range(lam.size):
+        if not 0 < lam[i] <= MAX_STRETCH:
+            fail(f"stretch {lam[i]:g} is outside 0 < stretch <= {MAX_STRETCH:g} (1000 % "
+                 "strain, beyond the elongation at break of any elastomer)", i)
+        if abs(p[i]) > MAX_STRESS:
+            fail(f"stress {mpa(p[i])} is beyond any elastomer (|stress| <= "
+                 f"{mpa(MAX_STRESS)}); check the unit of the stress column", i)
+    tol = NOISE_FRACTION * float(np.max(np.abs(p), initial=0.0))
+    for i in range(lam.size):
+        if (lam[i] > 1 and not p[i] > -tol) or (lam[i] < 1 and not p[i] < tol):
+            side = "tension (stretch > 1) needs stress > 0" if lam[i] > 1 else \
+                "compression (stretch < 1) needs stress < 0"
+            fail(f"{side}, got {mpa(p[i])} at stretch {lam[i]:g} (nominal stress, "
+                 "positive in tension)", i)
+    order = np.argsort(lam, kind="stable")
+    top = None
+    for i in order:
+        if top is not None and p[i] < p[top] - tol:
+            fail(f"stress must increase with stretch: {mpa(p[i])} at stretch {lam[i]:g} is "
+                 f"below {mpa(p[top])} at stretch {lam[top]:g} by more than the noise allowed "
+                 f"({100 * NOISE_FRACTION:g} % of the largest stress); a hyperelastic law fits "
+                 "the loading curve of a stable solid, before any yield or break", i)
+        if top is None or p[i] > p[top]:
+            top = i
+    if model is not None:
+        need = min_tension_points(model)
+        n = int(np.unique(lam[lam > 1]).size)
+        if n < need:
+            k = MODEL_CONSTANTS[model]
+            fail(f"a {model} fit ({k} constant{'s' if k > 1 else ''}) needs at least {need} "
+                 f"points in tension at distinct stretches > 1, got {n}; give the measured "
+                 "curve from stretch 1 up to the largest stretch of interest")
+
+
 def fit_hyperelastic(stretch, stress, *, model: str = "neo-hookean", poisson: float = 0.47,
                      source: str = "") -> HyperelasticFit:
     """Fit a neo-Hookean or Mooney–Rivlin solid to uniaxial tension data.
@@ -327,12 +427,8 @@ def fit_hyperelastic(stretch, stress, *, model: str = "neo-hookean", poisson: fl
         raise ParameterError("stretch and stress must be finite")
     if np.any(lam <= 0):
         raise ParameterError("stretch must be > 0 (stretch = 1 + strain)")
-    need = 1 if model == "neo-hookean" else 2
-    informative = np.abs(lam - 1.0) > 1e-12
-    if np.count_nonzero(informative) < need or (
-            need == 2 and np.unique(np.round(lam[informative], 12)).size < 2):
-        raise ParameterError(f"a {model} fit needs at least {need} distinct stretches "
-                             f"other than 1, got {np.count_nonzero(informative)}")
+    check_uniaxial_curve(lam, p, model)
+    need = MODEL_CONSTANTS[model]
     base = 2.0 * (lam - lam ** -2)
     cols = [base] if need == 1 else [base, base / lam]
     A = np.column_stack(cols)
@@ -420,7 +516,7 @@ def read_uniaxial_csv(path):
     (ie,), (isg,) = strain_col, stress_col
     kind, efac = _STRAIN_COLUMNS[keys[ie]]
     sfac = _STRESS_COLUMNS[keys[isg]]
-    lam, stress = [], []
+    lam, stress, lines = [], [], []
     for line_no, line in rows[1:]:
         cells = next(csv.reader([line]))
         if len(cells) <= max(ie, isg):
@@ -442,8 +538,10 @@ def read_uniaxial_csv(path):
                             column=names[ie])
         lam.append(value)
         stress.append(float(cells[isg]) * sfac)
+        lines.append(line_no)
     if not lam:
         raise DataError("no data rows after the header", path=path)
+    check_uniaxial_curve(lam, stress, path=path, lines=lines)
     return np.array(lam), np.array(stress)
 
 
@@ -451,5 +549,9 @@ def fit_uniaxial_csv(path, *, model: str = "neo-hookean",
                      poisson: float = 0.47) -> HyperelasticFit:
     """Read a D412-style table with :func:`read_uniaxial_csv` and fit ``model`` to it."""
     lam, stress = read_uniaxial_csv(path)
-    return fit_hyperelastic(lam, stress, model=model, poisson=poisson,
-                            source=f"{model} fit to {Path(path).name} ({lam.size} points)")
+    check_uniaxial_curve(lam, stress, model, path=path)
+    try:
+        return fit_hyperelastic(lam, stress, model=model, poisson=poisson,
+                                source=f"{model} fit to {Path(path).name} ({lam.size} points)")
+    except ParameterError as exc:
+        raise DataError(str(exc), path=path) from None

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import GeometryError, ParameterError
 from .material import TPU_95A, Material
+from ..tomlfile import check_keys, number, string
 from ..units import MM
 
 __all__ = ["HourglassJoint", "PROFILES", "reference_joint"]
@@ -292,29 +293,42 @@ class HourglassJoint:
         return out
 
     @classmethod
-    def from_mm_dict(cls, data: dict) -> "HourglassJoint":
-        """Inverse of :meth:`to_mm_dict`; unknown keys are an error naming the key."""
-        known = {f.name for f in cls.__dataclass_fields__.values()}
+    def from_mm_dict(cls, data: dict, *, source: str | None = None,
+                     where: str = "the joint geometry") -> "HourglassJoint":
+        """Inverse of :meth:`to_mm_dict`; unknown keys are an error naming the key.
+
+        ``source`` (the file) and ``where`` (the table) name the place in every message,
+        those of the geometry checks included.
+        """
+        kwargs = cls.changes_from_mm(data, source=source, where=where)
+        if "neck_diameter" not in kwargs:
+            raise ParameterError(f"{source or '<dict>'}: missing key 'neck_diameter_mm' in "
+                                 f"{where}")
+        try:
+            return cls(**kwargs)
+        except (ParameterError, GeometryError) as exc:
+            if source is None:
+                raise
+            raise type(exc)(f"{source}: {where}: {exc}") from None
+
+    @classmethod
+    def changes_from_mm(cls, data, *, source: str | None = None,
+                        where: str = "the joint geometry") -> dict:
+        """The fields (m, and ``profile``) of a table of ``*_mm`` keys, each checked for its
+        type and range (0..1000 mm) but not yet against the others (the neck may come from
+        elsewhere: :meth:`from_mm_dict` or :func:`reference_joint` check the whole)."""
+        src = source or "<dict>"
+        allowed = {f"{name}_mm" for name in cls.__dataclass_fields__ if name != "profile"}
+        check_keys(data, allowed | {"profile"}, where, src)
         kwargs = {}
         for key, value in data.items():
             if key == "profile":
-                kwargs["profile"] = value
+                kwargs["profile"] = string(value, key, where, src, choices=PROFILES)
                 continue
-            name = key[:-3] if key.endswith("_mm") else None
-            if name not in known:
-                raise ParameterError(f"unknown joint geometry key {key!r}")
             # strict: a string or a bool is never a length; nothing beyond 1 m is a joint
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                    not math.isfinite(float(value)):
-                raise ParameterError(f"joint geometry key {key!r} must be a finite number "
-                                     f"(mm), got {value!r}")
-            if not 0 <= float(value) <= 1000.0:
-                raise ParameterError(f"joint geometry key {key!r} must be within 0..1000 mm, "
-                                     f"got {value!r}")
-            kwargs[name] = float(value) * MM
-        if "neck_diameter" not in kwargs:
-            raise ParameterError("joint geometry needs 'neck_diameter_mm'")
-        return cls(**kwargs)
+            kwargs[key[:-3]] = number(value, key, where, src, nonneg=True, hi=1000.0,
+                                      why="mm") * MM
+        return kwargs
 
 
 def reference_joint(neck_mm: float, **changes) -> HourglassJoint:

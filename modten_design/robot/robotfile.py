@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..tomlfile import (boolean, check_keys, integer, load_toml, number, numbers, string,
-                        table, tables)
+from ..tomlfile import (boolean, check_keys, check_shapes, integer, load_toml, number,
+                        numbers, string, table, tables)
 from ..errors import ParameterError
 from ..limits import MAX_MODULES, MAX_OBSTACLES, MAX_TENDONS
 from ..units import DEG, G, MM, NMM_PER_DEG, NMM_PER_DEG3
@@ -34,6 +34,12 @@ _REQUIRED_MODULE = ("joint_length_mm", "segment_length_mm", "segment_mass_g",
 _TOP_KEYS = {"name", "description", "gravity", "n_modules", "bend_limit_deg", "defaults",
              "section", "tendon", "obstacle", "stiffness", "joint_geometry", "manifest",
              "calibration"}   # [calibration]: what a calibration fitted (a record, not read)
+#: The shape of every container key, checked before any value is read (a new key of the
+#: file adds its line here: ``[calibration]`` and the like are tables).
+_TOP_SHAPES = {"defaults": "table", "section": "array of tables", "tendon": "array of tables",
+               "obstacle": "array of tables", "stiffness": "table", "joint_geometry": "table",
+               "calibration": "table", "gravity": "list"}
+_STIFFNESS_SHAPES = {"law": "table"}
 _TENDON_KEYS = {"name", "radius_mm", "angle_deg", "end_module", "stiffness_n_per_mm"}
 _STIFFNESS_KEYS = {"law_file", "fea_data", "kind", "nonlinear", "law"}
 _LAW_KEYS = {"kind", "coefficients_nmm_per_deg", "range_mm", "source"}
@@ -123,12 +129,13 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     if not isinstance(d, dict):
         raise ParameterError(f"{source}: a robot must be a table, got {type(d).__name__}")
     _check_keys(d, _TOP_KEYS, "the top-level table", source)
+    check_shapes(d, _TOP_SHAPES, "the top-level table", source)
+    if isinstance(d.get("stiffness"), dict):
+        check_shapes(d["stiffness"], _STIFFNESS_SHAPES, "[stiffness]", source)
     name = d.get("name", Path(source).stem if source else "robot")
     name = string(name, "name", "the top-level table", source, printable=True)
     if "description" in d:
         string(d["description"], "description", "the top-level table", source)
-    if "calibration" in d and not isinstance(d["calibration"], dict):
-        raise ParameterError(f"{source}: [calibration] must be a table")
     if "manifest" in d:
         string(d["manifest"], "manifest", "the top-level table", source, nonempty=True,
                printable=True)
@@ -252,19 +259,9 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     geometry = None
     if "joint_geometry" in d:
         from ..joint import HourglassJoint
-        g = _table(d, "joint_geometry", source)
-        for key, value in g.items():
-            if key == "profile":
-                string(value, key, "[joint_geometry]", source)
-            else:
-                number(value, str(key), "[joint_geometry]", source, nonneg=True, hi=1000.0,
-                       why="mm")
-        geo = dict(g)
+        geo = dict(_table(d, "joint_geometry", source))
         geo.setdefault("neck_diameter_mm", 5.0)   # placeholder: the neck is set per joint
-        try:
-            geometry = HourglassJoint.from_mm_dict(geo)
-        except ParameterError as exc:
-            raise ParameterError(f"{source}: [joint_geometry]: {exc}") from None
+        geometry = HourglassJoint.from_mm_dict(geo, source=source, where="[joint_geometry]")
 
     bend = (_num(d, "bend_limit_deg", "the top-level table", source, positive=True, hi=180.0,
                  why="a joint cannot bend back past 180°") * DEG
