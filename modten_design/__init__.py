@@ -104,6 +104,8 @@ _LAZY = {
     "BufferedFunction": "codegen", "CompiledFunction": "codegen",
     "CompilerNotFoundError": "codegen", "c_source": "codegen", "compile_library": "codegen",
     "default_codegen_dir": "codegen",
+    # bug reports
+    "show_versions": "sysinfo",
 }
 
 __all__ = ["__version__", "ModtenError", "ParameterError", "DataError", "GeometryError",

@@ -1,6 +1,10 @@
 """Printable joints: meshes, print checks, joint sets and assembly previews."""
 from __future__ import annotations
 
+from ..versions import require
+
+require("trimesh")
+
 from .assembly import (  # noqa: F401
     JointPart,
     JointSet,

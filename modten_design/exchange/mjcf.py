@@ -26,6 +26,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError
+from ..versions import require
 
 __all__ = ["robot_to_mjcf", "mujoco_equilibrium", "mujoco_settle", "mujoco_joint_angles",
            "xml_name"]
@@ -189,6 +190,8 @@ def mujoco_equilibrium(m, d, *, tol: float = 1e-11, max_iter: int = 50, eps: flo
     """
     import mujoco
 
+    require("mujoco")
+
     nv = m.nv
     d.qvel[:] = 0.0
     qpos = d.qpos.copy()
@@ -227,6 +230,8 @@ def mujoco_settle(m, d, *, duration: float = 20.0, vel_tol: float = 1e-9):
     Returns the number of steps; raises ConvergenceError if still moving after ``duration``.
     """
     import mujoco
+
+    require("mujoco")
 
     steps = int(duration / m.opt.timestep)
     for s in range(steps):

@@ -1,6 +1,11 @@
 """Open FE characterisation of hourglass joints (scikit-fem): mesh, hyperelastic solve, sweeps."""
 from __future__ import annotations
 
+from ..versions import require
+
+require("scikit-fem")
+require("scipy")
+
 from .hyperelastic import (  # noqa: F401
     NeoHookean,
     MooneyRivlin,

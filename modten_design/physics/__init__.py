@@ -7,6 +7,15 @@ paths, capstan friction), contact (candidates and normals), parameters (the vect
 """
 from __future__ import annotations
 
+import casadi  # noqa: F401  (every module below needs it; imported first to be checked)
+
+from ..versions import require
+
+# the first use of the model: an unsupported casadi or numpy is one line here, not an error
+# deep inside a formula (both are imported by now, so this reads their __version__)
+require("numpy")
+require("casadi")
+
 from .model import (  # noqa: F401
     ModelSpec,
     Model,
@@ -19,6 +28,7 @@ from .rotations import (  # noqa: F401
     rotation_vector,
     exp_map,
     twist_angles,
+    euler_rotation,
 )
 from .geometry import (  # noqa: F401
     segment_distance,
@@ -27,6 +37,7 @@ from .geometry import (  # noqa: F401
 )
 from .tendons import (  # noqa: F401
     tendon_paths,
+    taut_pull,
 )
 from .cache import (  # noqa: F401
     PerObjectCache,
@@ -40,9 +51,11 @@ __all__ = [
     'rotation_vector',
     'exp_map',
     'twist_angles',
+    'euler_rotation',
     'segment_distance',
     'segment_parameters',
     'box_signed_distance',
     'tendon_paths',
+    'taut_pull',
     'PerObjectCache',
 ]

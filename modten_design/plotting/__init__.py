@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import importlib
 
+from ..versions import require
+
+require("matplotlib")
+
 __all__ = ["plot_shape", "tendon_paths", "plot_design", "plot_design_case", "design_view",
            "plot_stiffness_law", "plot_joint_mesh", "plot_joint", "plot_scene",
            "plot_calibration", "plot_comparison", "View", "resolve_view", "default_view",
