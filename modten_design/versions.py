@@ -46,7 +46,7 @@ class Supported:
 
 
 #: distribution -> supported range.  Floors: the oldest releases the whole suite passed with
-#: (``requirements/floor.txt``, tested by ``.ci/run --floor``); ``tested``: the locked set.
+#: (``requirements/floor.txt``, tested by ``bash .ci/run floor``); ``tested``: the locked set.
 SUPPORTED: dict[str, Supported] = {s.distribution: s for s in (
     Supported("numpy", "numpy", "1.24", "2.4.6"),
     Supported("scipy", "scipy", "1.10", "1.17.1"),
