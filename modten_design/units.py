@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 __all__ = [
     "MM", "G", "DEG", "NMM", "MPA", "NMM_PER_DEG", "NMM_PER_DEG3",
     "mm_to_m", "m_to_mm", "deg_to_rad", "rad_to_deg", "g_to_kg", "kg_to_g",
@@ -31,31 +29,37 @@ NMM_PER_DEG3 = NMM / DEG ** 3
 
 def mm_to_m(x):
     """Millimetres → metres (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) * MM if np.ndim(x) else float(x) * MM
 
 
 def m_to_mm(x):
     """Metres → millimetres (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) / MM if np.ndim(x) else float(x) / MM
 
 
 def deg_to_rad(x):
     """Degrees → radians (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) * DEG if np.ndim(x) else float(x) * DEG
 
 
 def rad_to_deg(x):
     """Radians → degrees (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) / DEG if np.ndim(x) else float(x) / DEG
 
 
 def g_to_kg(x):
     """Grams → kilograms (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) * G if np.ndim(x) else float(x) * G
 
 
 def kg_to_g(x):
     """Kilograms → grams (scalar or array)."""
+    import numpy as np
     return np.asarray(x, dtype=float) / G if np.ndim(x) else float(x) / G
 
 
@@ -67,9 +71,11 @@ def nmm_per_deg_to_nm_per_rad(k):
     >>> round(nmm_per_deg_to_nm_per_rad(2.0), 4)
     0.1146
     """
+    import numpy as np
     return np.asarray(k, dtype=float) * NMM_PER_DEG if np.ndim(k) else float(k) * NMM_PER_DEG
 
 
 def nm_per_rad_to_nmm_per_deg(k):
     """Bending stiffness N·m/rad → N·mm/deg (scalar or array)."""
+    import numpy as np
     return np.asarray(k, dtype=float) / NMM_PER_DEG if np.ndim(k) else float(k) / NMM_PER_DEG

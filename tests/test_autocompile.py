@@ -95,9 +95,31 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
     for i, s in enumerate(during):
         np.testing.assert_allclose(s.lam, ref[i % 8].lam, rtol=0, atol=1e-12)
     names = sorted(p.name for p in fresh_auto.iterdir())
-    # libraries, their sources and the store of model Functions; nothing half-written
-    assert names and all((n.endswith((".so", ".c")) or n.startswith("models-")) and
+    # libraries, their sources, the list naming them for later processes and the store of
+    # model Functions; nothing half-written
+    assert names and all((n.endswith((".so", ".c")) or n.startswith("models-") or
+                          (n.startswith("libs_") and n.endswith(".json"))) and
                          ".tmp" not in n for n in names), names
+    assert any(n.startswith("libs_") for n in names)
+    # a later process finds the libraries through that list: its first solve of the
+    # structure runs compiled (what a command-line call pays), with the same shape
+    script = textwrap.dedent(f"""
+        import math, sys
+        sys.path.insert(0, {os.path.dirname(__file__)!r})
+        from test_autocompile import make_robot, _auto_loads
+        from modten_design.codegen import CompiledFunction, auto
+        from modten_design.statics import solve_shape
+        auto.configure(after=3, cache_dir={str(fresh_auto)!r})
+        s = solve_shape(make_robot(2), tensions=_auto_loads(1), tol=1e-13)
+        kkt = next(iter(auto.registry._entries.values())).ready[0]
+        print(isinstance(kkt, CompiledFunction), repr(s.tip.tolist()))
+    """)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, env=dict(os.environ, MODTEN_CODEGEN_DIR=str(fresh_auto)))
+    assert run.returncode == 0, run.stderr
+    compiled, tip = run.stdout.split(" ", 1)
+    assert compiled == "True"
+    np.testing.assert_allclose(eval(tip), ref[1].tip, rtol=0, atol=1e-12)
     assert _left(fresh_auto) == [n for n in names if not n.startswith("models-")]
     # the model's system dict carries no solver state
     assert set(sysd) == {"KKT", "nz", "nd", "nc", "disp_index"}

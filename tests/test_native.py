@@ -209,9 +209,9 @@ def test_threads_argument_is_checked():
 
 
 def test_native_code_is_cached_per_cpu():
-    from modten_design.codegen.compiler import _cpu_tag
-    assert _cpu_tag(("-O1",)) == ""
-    tag = _cpu_tag(("-O3", "-march=native"))
+    from modten_design.codegen.compiler import cpu_tag
+    assert cpu_tag(("-O1",)) == ""
+    tag = cpu_tag(("-O3", "-march=native"))
     assert tag.startswith("cpu ") and len(tag) > 10
 
 

@@ -18,7 +18,7 @@ from ..tomlfile import MAX_MAGNITUDE
 
 __all__ = ["print_json", "parse_assignments", "parse_vector", "atomic_write",
            "check_writable", "current_plan", "RawDefaultsFormatter", "count_arg",
-           "finite_arg", "output_folder"]
+           "finite_arg", "output_folder", "lazy_help"]
 
 
 def count_arg(limit: int, lo: int = 0):
@@ -65,10 +65,21 @@ class RawDefaultsFormatter(argparse.RawDescriptionHelpFormatter,
     non-values None, [] and False ("not given", an empty repeatable option, an unset flag):
     such options say in their help what happens without them."""
 
+    def _format_action(self, action):
+        if callable(action.help):       # a help text made only when shown (lazy_help)
+            action.help = action.help()
+        return super()._format_action(action)
+
     def _get_help_string(self, action):
         if action.default is None or action.default is False or action.default == []:
             return action.help
         return super()._get_help_string(action)
+
+
+def lazy_help(make):
+    """A help text ``make()`` computed only when the help is shown (needs
+    :class:`RawDefaultsFormatter`): registering a command must not import the library."""
+    return make
 
 
 def print_json(obj) -> None:

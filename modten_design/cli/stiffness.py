@@ -4,8 +4,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import DataError, ParameterError
-from ..stiffness import (LAW_KINDS, StiffnessLaw, compare_laws, default_law,
-                         fit_joint_stiffness, fit_stiffness_law)
 from ..units import NMM_PER_DEG
 from ._common import RawDefaultsFormatter, check_writable, print_json
 
@@ -17,6 +15,11 @@ NECK_EXAMPLE = """example:
   modten stiffness neck 1.5 --law law.json
   modten stiffness neck 1.5 --law fea_data/ --kind power --json
 """
+
+
+#: the law kinds offered (:data:`modten_design.stiffness.LAW_KINDS`, spelled here so that
+#: ``modten --help`` need not import the fitting code; a test keeps the two equal)
+LAW_KINDS = ("quadratic", "power", "series")
 
 
 def register(sub):
@@ -52,6 +55,7 @@ def register(sub):
 
 
 def _law_from(arg, kind):
+    from ..stiffness import StiffnessLaw, default_law, fit_joint_stiffness, fit_stiffness_law
     if arg is None:
         return default_law(kind)
     path = Path(arg)
@@ -63,6 +67,7 @@ def _law_from(arg, kind):
 
 
 def run_fit(args):
+    from ..stiffness import compare_laws, fit_joint_stiffness, fit_stiffness_law
     # check outputs before computing, so that nothing is half-written on refusal
     for out, option in ((args.output, "-o"), (args.plot, "--plot")):
         if out:

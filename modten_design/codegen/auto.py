@@ -225,6 +225,9 @@ class AutoCompiler:
             elif e.compiled is not None:        # compiled=True built it already
                 e.ready, e.state = e.compiled, "ready"
                 return e.ready
+            elif e.count == 0 and e.state == "counting" and threshold() > 0 and \
+                    self._load_listed(e):       # an earlier process built it
+                return e.ready
             else:
                 self._count(e, weight)
         elif compiled:
@@ -235,6 +238,73 @@ class AutoCompiler:
         if e.vm is None:
             e.vm = (_vm(system_fn), _vm(forward_fn))
         return e.vm
+
+    # ------------------------------------------------------------------ the library list
+    def _list_path(self, e):
+        """Where the libraries of ``e``'s two Functions are listed, when both came from the
+        disk cache of Functions (:func:`~.fncache.known_digest`: their keys name what they
+        compute), else None."""
+        import hashlib
+
+        from .compiler import cpu_tag, default_codegen_dir
+        from .fncache import known_digest
+        a, b = known_digest(e.system_fn), known_digest(e.forward_fn)
+        if a is None or b is None:
+            return None
+        tag = f"{a}\n{b}\n{' '.join(e.flags)}\n{e.native}\n{cpu_tag(e.flags)}"
+        name = hashlib.sha1(tag.encode()).hexdigest()[:20]
+        return os.path.join(self.cache_dir or default_codegen_dir(), f"libs_{name}.json")
+
+    def _list_libraries(self, e, libraries):
+        """Note the libraries of ``e`` for later processes (a cache: failures are ignored)."""
+        import json
+        path = self._list_path(e)
+        if path is None:
+            return
+        tmp = f"{path}.{os.getpid()}.tmp"
+        try:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                json.dump({"libraries": [str(x) for x in libraries]}, fh)
+            os.replace(tmp, path)
+        except OSError:
+            import contextlib
+            with contextlib.suppress(OSError):
+                os.remove(tmp)
+
+    def _load_listed(self, e) -> bool:
+        """Load ``e``'s compiled pair from the libraries an earlier process listed (the
+        first solve of a structure then runs compiled: what a command-line call pays);
+        False when there is no such list or its libraries are gone."""
+        import json
+        try:
+            path = self._list_path(e)
+            if path is None or not os.path.exists(path):
+                return False
+            from .compiler import check_cache_folder
+            check_cache_folder(os.path.dirname(path))
+            with open(path, encoding="utf-8") as fh:
+                libs = json.load(fh)["libraries"]
+            if len(libs) != 2 or not all(os.path.exists(x) for x in libs):
+                return False
+            from .functions import CompiledFunction
+            kkt = CompiledFunction(e.system_fn, library=libs[0])
+            newton = None
+            if e.native:
+                from .native import NativeNewton
+                newton = NativeNewton(e.system_fn, library=libs[0])
+            key = (id(e.forward_fn), e.flags)
+            fwd = self._forward.get(key) or CompiledFunction(e.forward_fn, library=libs[1])
+        except Exception:        # noqa: BLE001  a stale or foreign list: count and build
+            return False
+        with self._lock:
+            if e.state != "counting" or e.ready is not None:
+                return e.ready is not None
+            self._forward[key] = fwd
+            e.newton = newton
+            e.compiled = (kkt, fwd)
+            e.ready = e.compiled
+            e.state = "ready"
+        return True
 
     def _compile_now(self, e):
         from .functions import CompiledFunction
@@ -254,6 +324,7 @@ class AutoCompiler:
             else:
                 e.compiled = (CompiledFunction(e.system_fn, flags=e.flags,
                                                cache_dir=self.cache_dir), fwd)
+            self._list_libraries(e, (e.compiled[0].library, fwd.library))
         except (RuntimeError, OSError) as exc:
             e.state, e.message = "compile failed", str(exc)     # warned once, not retried
             warnings.warn(f"compiled=True: cannot compile the model ({exc}); using "
@@ -361,6 +432,7 @@ class AutoCompiler:
                 e.compiled = (kkt, fwd)
                 e.ready = e.compiled              # the atomic swap
                 e.state = "ready"
+                self._list_libraries(e, libs)
                 return
             except Exception as exc:     # noqa: BLE001
                 e.state, e.message = "failed", f"loading the library failed ({exc})"

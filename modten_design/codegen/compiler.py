@@ -7,10 +7,8 @@ import atexit
 import os
 import threading
 
-import casadi as ca
-
 __all__ = ["CompilerNotFoundError", "compile_library", "c_source", "default_codegen_dir",
-           "check_cache_folder", "stop_compiler_runs"]
+           "check_cache_folder", "stop_compiler_runs", "cpu_tag"]
 
 
 # Compiler runs in progress (any thread): Popen -> (pid, temporary files), so that
@@ -84,13 +82,14 @@ def check_cache_folder(folder):
 def c_source(fn, *also) -> str:
     """The C source of casadi Function ``fn`` (and of the Functions ``also``, in one file)
     as a string (no files, no chdir: safe in a background thread)."""
+    import casadi as ca
     cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False, "main": False})
     for f in (fn, *also):
         cg.add(f)
     return cg.dump()
 
 
-def _cpu_tag(flags) -> str:
+def cpu_tag(flags) -> str:
     """For ``-march=native``: this CPU's model and instruction-set flags, so that a cache
     folder shared between machines never hands one CPU another's native code."""
     if not any(f.startswith("-march=native") or f.startswith("-mtune=native")
@@ -151,7 +150,8 @@ def compile_library(fn, *, flags=("-O1",), cache_dir=None, timeout=600.0, also=(
     check_cache_folder(folder)
     name = fn.name()
     source = c_source(fn, *also) + extra
-    key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{_cpu_tag(flags)}{source}"
+    import casadi as ca
+    key = f"casadi {ca.__version__}\n{' '.join(flags)}\n{cpu_tag(flags)}{source}"
     digest = hashlib.sha1(key.encode()).hexdigest()[:16]
     lib_path = os.path.join(folder, f"{name}_{digest}.so")
     if os.path.exists(lib_path):

@@ -12,17 +12,31 @@ from __future__ import annotations
 import hashlib
 import os
 
-__all__ = ["cached_function", "function_path"]
+__all__ = ["cached_function", "function_path", "known_digest"]
+
+#: id(Function) -> (Function, digest of its key) for the Functions cached_function returned:
+#: what they compute is named by the key, so a compiled library of them can be found again
+#: in a later process without hashing their C source (:mod:`.auto`)
+_KNOWN: dict = {}
+
+
+def known_digest(fn):
+    """The digest of the key ``fn`` was made or loaded under by :func:`cached_function`, or
+    None for a Function made otherwise."""
+    hit = _KNOWN.get(id(fn))
+    return hit[1] if hit is not None and hit[0] is fn else None
 
 
 def function_path(key, cache_dir=None) -> str:
     """Where the Function of ``key`` (its ``repr`` is hashed with the casadi version) is
     kept: ``<cache_dir>/fn_<hash>.casadi``."""
-    import casadi as ca
-
     from .compiler import default_codegen_dir
-    digest = hashlib.sha1(f"casadi {ca.__version__}\n{key!r}".encode()).hexdigest()[:20]
-    return os.path.join(cache_dir or default_codegen_dir(), f"fn_{digest}.casadi")
+    return os.path.join(cache_dir or default_codegen_dir(), f"fn_{_digest(key)}.casadi")
+
+
+def _digest(key) -> str:
+    import casadi as ca
+    return hashlib.sha1(f"casadi {ca.__version__}\n{key!r}".encode()).hexdigest()[:20]
 
 
 def cached_function(key, build, *, cache_dir=None, min_build_s=0.0):
@@ -43,7 +57,7 @@ def cached_function(key, build, *, cache_dir=None, min_build_s=0.0):
     if os.path.exists(path):
         try:
             check_cache_folder(os.path.dirname(path))
-            return ca.Function.load(path)
+            return _remember(ca.Function.load(path), path)
         except Exception:        # noqa: BLE001  unreadable or foreign: build it again
             pass
     t0 = time.perf_counter()
@@ -62,4 +76,9 @@ def cached_function(key, build, *, cache_dir=None, min_build_s=0.0):
                     os.remove(tmp)
         except OSError:
             pass                    # a cache that cannot be written is no error
+    return _remember(fn, path)
+
+
+def _remember(fn, path):
+    _KNOWN[id(fn)] = (fn, os.path.basename(path)[3:-7])      # fn_<digest>.casadi
     return fn

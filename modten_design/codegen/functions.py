@@ -149,6 +149,7 @@ class CompiledFunction(_NumpyIO):
         # library: the path of ``fn``'s library built elsewhere (a build process): loaded
         # without generating the source again
         lib_path = library or compile_library(fn, flags=flags, cache_dir=cache_dir)
+        self.library = lib_path             #: the shared library's path
         self._bind(fn, ctypes.CDLL(lib_path))
 
     def _bind(self, fn, lib):
@@ -186,6 +187,7 @@ class CompiledFunction(_NumpyIO):
 
     def private(self):
         twin = CompiledFunction.__new__(CompiledFunction)
+        twin.library = self.library
         twin._bind(self.fn, self._lib)             # the same library, buffers of its own
         return twin
 

@@ -58,8 +58,13 @@ def is_positive_definite(Hs) -> bool:
     scale = max(1e-300, float(np.abs(Hs.diagonal()).max()))
     A = Hs.copy()
     A.flat[::len(A) + 1] -= 1e-10 * scale
-    info = _lapack()[1](A, lower=1, clean=0, overwrite_a=1)[1]
-    return info == 0
+    # numpy's LAPACK (dpotrf, the lower triangle): a light command judging one shape's
+    # stability need not import scipy.linalg (~0.3 s)
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 class Final:

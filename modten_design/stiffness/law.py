@@ -605,5 +605,8 @@ def default_law(kind: str = "auto") -> StiffnessLaw:
     if kind == "paper":
         from .paper import paper_law
         return paper_law()
-    return fit_stiffness_law(fit_joint_stiffness(bundled_path("fea_data")), kind,
-                             source="bundled fea_data (reference ModTen joint)")
+    from .stored import stored_law
+    folder = bundled_path("fea_data")
+    # kept on disk across processes: the fit is most of a light command's time
+    return stored_law(folder, kind, lambda: fit_stiffness_law(
+        fit_joint_stiffness(folder), kind, source="bundled fea_data (reference ModTen joint)"))
