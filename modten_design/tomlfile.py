@@ -73,7 +73,8 @@ def key_path(key, where: str = "") -> str:
     """The key path of ``key`` inside the table ``where``, as a user reads it.
 
     ``where`` is how the readers name a table in their messages (``[defaults]``,
-    ``[[tendon]] #2``, ``the top-level table``); the path drops the TOML brackets:
+    ``[[tendon]] #2``, ``the top-level table``: a name starting with "the" is the whole
+    file); the path drops the TOML brackets:
     ``key_path("law", "[stiffness]") == "stiffness.law"``, ``key_path("joint") == "joint"``.
 
     Examples
@@ -84,7 +85,7 @@ def key_path(key, where: str = "") -> str:
     'stiffness'
     """
     where = str(where).strip()
-    if where in ("", "the top-level table"):
+    if where == "" or where.startswith("the "):     # "the top-level table", "the file"
         return str(key)
     return f"{where.replace('[', '').replace(']', '')}.{key}"
 

@@ -140,10 +140,15 @@ def as_typed(message: str, parser, args, argv=None) -> str:
     option (``--step-deg 0``).  A message that starts with the destination of one of the
     command's options is about the arguments: every destination in it becomes its option,
     spelled as on the command line (``-o`` or ``--output``; the long form if not given).
-    Other messages (a file's key, a solver) are left as they are.
+    Other messages (a file's key, a solver) are left as they are.  A command may name the
+    library's other names of its options (``args.library_names``, e.g. ``{"end_diameter":
+    "end"}``): those become the option too where the user typed it.
     """
     import re
-    words = _options_of(parser, args, sys.argv[1:] if argv is None else list(argv))
+    words, typed = _options_of(parser, args, sys.argv[1:] if argv is None else list(argv))
+    for lib, dest in (getattr(args, "library_names", None) or {}).items():
+        if dest in typed and lib not in words:
+            words[lib] = words[dest]
     first = re.match(r"\w+", message)
     if not words or first is None or first.group(0) not in words or \
             message[first.end():first.end() + 1] in (".", "/", "-"):
@@ -154,20 +159,24 @@ def as_typed(message: str, parser, args, argv=None) -> str:
     return re.sub(pattern, lambda m: words[m.group(1)], message)
 
 
-def _options_of(parser, args, argv) -> dict:
-    """``{dest: option}`` of the options of the command ``args`` ran (its parsers' path)."""
+def _options_of(parser, args, argv):
+    """``{dest: option}`` of the options of the command ``args`` ran (its parsers' path), and
+    the destinations of the options typed."""
     typed = {a.split("=", 1)[0] for a in argv if isinstance(a, str) and a.startswith("-")}
     out: dict = {}
+    given: set = set()
     while parser is not None:
         child = None
         for action in parser._actions:
             if isinstance(action, argparse._SubParsersAction):
                 child = action.choices.get(getattr(args, action.dest, None) or "")
             elif action.option_strings and action.dest not in ("help", "version"):
-                given = [o for o in action.option_strings if o in typed]
-                out[action.dest] = given[0] if given else max(action.option_strings, key=len)
+                spelt = [o for o in action.option_strings if o in typed]
+                out[action.dest] = spelt[0] if spelt else max(action.option_strings, key=len)
+                if spelt:
+                    given.add(action.dest)
         parser = child
-    return out
+    return out, given
 
 
 def _one_line(exc) -> str:

@@ -66,7 +66,7 @@ def register(sub):
                "\n  modten fea sweep --necks 3:7:1 --bc tendon --preload-n 5 -o robot/")
     w.add_argument("--necks", required=True, metavar="START:STOP:STEP|LIST",
                    help="neck diameters in mm, e.g. 3:7:0.5 (inclusive) or 3,5,7")
-    add_geometry_options(w)
+    add_geometry_options(w, neck="--necks")
     g = w.add_argument_group("material")
     g.add_argument("--material", default="tpu95a", metavar="NAME|FILE.csv",
                    help="a name of modten_design.joint.MATERIALS (neo-Hookean from its E "

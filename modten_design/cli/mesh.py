@@ -33,7 +33,7 @@ def _reference(field: str) -> str:
         f"reference joint: {value / MM:g} mm"
 
 
-def add_geometry_options(p):
+def add_geometry_options(p, neck: str = "--neck"):
     g = p.add_argument_group("joint geometry (mm; not given: the reference joint of "
                              "modten_design.joint.reference_joint)")
     g.add_argument("--geometry", metavar="JOINT.toml",
@@ -50,6 +50,9 @@ def add_geometry_options(p):
             lambda text=text, field=field: f"{text} ({_reference(field)})"))
     g.add_argument("--profile", choices=("arc", "cosine"),
                    help=lazy_help(lambda: f"meridian shape ({_reference('profile')})"))
+    # the joint's field names in the library's messages -> these options (cli.as_typed)
+    p.set_defaults(library_names={**{field: opt for opt, field in _GEOMETRY_OPTIONS.items()},
+                                  "neck_diameter": "neck" if neck == "--neck" else "necks"})
 
 
 def _add_mesh_options(p):
@@ -102,7 +105,23 @@ def geometry_changes(args) -> dict:
             changes[field] = value * MM
     if args.profile:
         changes["profile"] = args.profile
+    if args.geometry:              # the file's joint with the neck(s) asked for: name the file
+        from ..errors import GeometryError
+        from ..joint import reference_joint
+        flag, necks = ("--neck", [args.neck]) if hasattr(args, "neck") else \
+            ("--necks", _necks(args.necks))
+        for neck in necks:
+            try:
+                reference_joint(neck, **changes)
+            except GeometryError as exc:
+                raise GeometryError(f"--geometry {args.geometry} with {flag} {neck:g}: "
+                                    f"{exc}") from None
     return changes
+
+
+def _necks(text):
+    from ..fea.sweep import parse_necks
+    return parse_necks(text)
 
 
 def _material(name: str):

@@ -15,12 +15,17 @@ import json
 from pathlib import Path
 
 from ..errors import DataError
+from ..tomlfile import check_shapes
 
 __all__ = ["MANIFEST", "MARKER", "MANIFEST_FORMAT", "table_entry", "check_sweep_folder"]
 
 MANIFEST = "sweep.json"
 MARKER = ".sweep-in-progress"
 MANIFEST_FORMAT = "modten-fea-sweep/2"
+
+#: The shape of the manifest's lists, checked before their entries are read.
+_SHAPES = {"tables": "array of tables", "necks": "array of tables",
+           "failed": "array of tables"}
 
 
 def table_entry(path, data: bytes | str | None = None) -> dict:
@@ -60,9 +65,10 @@ def check_sweep_folder(folder, tables) -> None:
         manifest = json.loads(mpath.read_text())
         if not isinstance(manifest, dict):
             raise ValueError("not a JSON object")
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         raise DataError(f"the folder is an incomplete FE sweep: {MANIFEST} cannot be read "
                         f"({exc}); {hint}", path=folder) from None
+    check_shapes(manifest, _SHAPES, "the file", str(mpath), error=DataError)
     failed = manifest.get("failed") or []
     if failed:
         raise DataError(f"the folder is an incomplete FE sweep: {MANIFEST} lists failed "
@@ -87,7 +93,7 @@ def check_sweep_folder(folder, tables) -> None:
                                 f"the one {MANIFEST} lists (size or SHA-256); {hint}",
                                 path=folder)
     else:                                # format 1 (older sweeps): the necks' files only
-        listed = {r.get("file"): r for r in manifest.get("necks", []) if isinstance(r, dict)}
+        listed = {r.get("file"): r for r in manifest.get("necks", [])}
         for name in listed:
             if not (folder / str(name)).is_file():
                 raise DataError(f"the folder is an incomplete FE sweep: {name}, listed in "

@@ -35,8 +35,11 @@ def _fixed_end_curves(folder) -> list:
     curves = []
     for c in read_fea(folder).curves:
         fixed = c.metadata.get("fixed_end_moment_nmm")
-        if not isinstance(fixed, list) or len(fixed) != c.angle.size:
-            raise DataError("the table has no fixed_end_moment_nmm list matching its angles",
+        if not isinstance(fixed, list) or len(fixed) != c.angle.size or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in fixed):
+            raise DataError("the table has no fixed_end_moment_nmm list of finite numbers, one "
+                            "per angle",
                             path=c.source)
         curves.append(FeaCurve(neck_diameter=c.neck_diameter, angle=c.angle,
                                moment=np.abs(np.asarray(fixed, float)) * NMM,

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError, ParameterError
+from ..tomlfile import expect_shape
 from ..units import DEG, MM, NMM
 from .manifest import check_sweep_folder
 
@@ -132,8 +133,18 @@ def _parse_meta_value(text: str):
     text = text.strip()
     try:
         return json.loads(text)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, RecursionError):
         return text
+
+
+#: The shape of the metadata values that are containers (docs/formats.md, "FEA tables"),
+#: checked when the table is read: a number where a table or a list belongs is refused with
+#: the file and the key.  A new metadata key that holds JSON adds its line here.
+_META_SHAPES = {"geometry": "table", "material": "table", "mesh": "table", "solver": "table",
+                "versions": "table", "centre_mm": "list", "newton_iterations": "list",
+                "axial_force_n": "list", "shear_force_n": "list",
+                "fixed_end_moment_nmm": "list", "conjugate_moment_nmm": "list",
+                "pivot_x_mm": "list", "pivot_z_mm": "list", "tension_n": "list"}
 
 
 def _number(text: str, path, line, column):
@@ -177,6 +188,9 @@ def read_fea_table(path) -> list[FeaCurve]:
         rows.append((lineno, line))
     if not rows:
         raise DataError("empty table: no header and no data", path=path)
+    for key, shape in _META_SHAPES.items():
+        if key in metadata:
+            expect_shape(metadata[key], shape, f"# {key}", str(path), error=DataError)
 
     header_line, header = rows[0]
     delimiter = "\t" if "\t" in header else (";" if ";" in header and "," not in header
