@@ -60,8 +60,8 @@ from pathlib import Path
 import numpy as np
 
 from ..limits import MAX_CATALOG, MAX_ITER, MAX_ROBUST_SAMPLES, MAX_SAMPLES, MAX_TARGETS
-from ..tomlfile import (check_keys, integer, load_toml, number, number_list, numbers, string,
-                        tables)
+from ..tomlfile import (check_keys, check_shapes, integer, load_toml, number, number_list,
+                        numbers, string, tables)
 from ..errors import ParameterError
 from ..units import DEG, MM
 
@@ -77,6 +77,12 @@ _MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections", "segment_lengt
           "max_length_designs"}
 _CASE = {"name", "gravity", "tensions_n", "pulls_mm", "free_tensions_n", "tip_force_n",
          "target", "description"}
+#: The shape of every container key, checked before any value (and before the robot file is
+#: read); a new key adds its line here.
+_TOP_SHAPES = {"design": "table", "limits": "table", "manufacturing": "table",
+               "stiffness": "table", "case": "array of tables", "target": "array of tables"}
+_CASE_SHAPES = {"tensions_n": "table", "pulls_mm": "table", "free_tensions_n": "table",
+                "tip_force_n": "list", "target": "array of tables"}
 _TARGET = {
     "point": {"module", "point_mm"},
     "waypoints": {"points_mm"},
@@ -229,6 +235,9 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
     if not isinstance(d, dict):
         raise ParameterError(f"{source}: a task must be a table")
     _check(d, _TOP, "the top-level table", source)
+    check_shapes(d, _TOP_SHAPES, "the top-level table", source)
+    for j, c in enumerate(d.get("case", []), 1):
+        check_shapes(c, _CASE_SHAPES, f"[[case]] #{j}", source)
     base = Path(base_dir) if base_dir is not None else Path(".")
     if "robot" not in d:
         raise ParameterError(f"{source}: missing key 'robot' (the robot file, relative to the "
