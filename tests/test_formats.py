@@ -46,6 +46,8 @@ def _robot_keys():
         "robot.top": robotfile._TOP_KEYS,
         "robot.module": set(robotfile._MODULE_KEYS) | {"count"},
         "robot.tendon": robotfile._TENDON_KEYS,
+        "robot.base_frame": robotfile._BASE_FRAME_KEYS,
+        "robot.marker": robotfile._MARKER_KEYS,
         "robot.stiffness": robotfile._STIFFNESS_KEYS,
         "robot.law": robotfile._LAW_KEYS,
         "robot.joint_geometry": set(reference_joint(5.0).to_mm_dict()),

@@ -41,7 +41,7 @@ def wrenches(n):
     (dict(tensions={"T1": True}), r"tensions\['T1'\] must be a number"),
     (dict(tensions=[("T1", 1.0)]), r"tensions must be a dict"),
     (dict(tensions={1: 1.0}), r"tensions keys must be tendon names"),
-    (dict(pulls={"T1": -1e-3}), r"pulls\['T1'\] must be >= 0 \(m of pull-in\)"),
+    (dict(pulls={"T1": float("nan")}), r"pulls\['T1'\] must be finite"),
     (dict(tensions={"T1": 1.0}, pulls={"T1": 1e-3}), r"both a tension and a pull"),
     (dict(gravity=(0, 0)), r"gravity must be 3 finite numbers"),
     (dict(gravity=(0, 0, -9810.0)), r"gravity is in m/s²"),

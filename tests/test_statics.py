@@ -320,8 +320,8 @@ def test_bad_inputs():
         solve_shape(robot, tensions={"T9": 1.0})
     with pytest.raises(ParameterError, match="tensions.*>= 0"):
         solve_shape(robot, tensions={"T1": -1.0})
-    with pytest.raises(ParameterError, match="pulls.*>= 0"):
-        solve_shape(robot, pulls={"T1": -0.001})
+    with pytest.raises(ParameterError, match="pulls.*longer than the robot"):
+        solve_shape(robot, pulls={"T1": -10.0})     # signed, but metres (a unit slip)
     for bad in (math.nan, math.inf):
         with pytest.raises(ParameterError, match="finite"):
             solve_shape(robot, tensions={"T1": bad})

@@ -25,8 +25,9 @@ def register(sub):
     p.add_argument("--tension", action="append", metavar="NAME=N", default=[],
                    help="tendon tension in N (force control); repeat per tendon")
     p.add_argument("--pull", action="append", metavar="NAME=MM", default=[],
-                   help="tendon pull-in in mm from the straight taut state (displacement "
-                        "control: the tension is found, 0 when slack); repeat per tendon")
+                   help="tendon displacement command in mm, signed (> 0 pulls in, < 0 "
+                        "releases), from the tendon's zero_mm (default the straight, just-"
+                        "taut tendon); the tension is found, 0 when slack; repeat per tendon")
     p.add_argument("--tip-force", metavar="FX,FY,FZ",
                    help="force on the tip, N, fixed in the base frame (write "
                         "'--tip-force=-1,0,0' when the first value is negative)")

@@ -139,7 +139,8 @@ class Model(EquilibriumSystems):
                   ("segment_radius", n), ("k_bend", n), ("k_twist", n),
                   *([("k_cubic", n)] if spec.cubic else []),
                   ("tendon_radius", m), ("tendon_angle", m), ("tension", m),
-                  ("pull", m), ("tendon_compliance", m), ("friction", m),
+                  ("pull", m), ("tendon_compliance", m), ("tendon_zero", m),
+                  ("pretension", m), ("friction", m),
                   ("gravity", 3), ("tip_force", 3),
                   ("force", 3 * len(spec.force_modules)),
                   ("force_point", 3 * len(spec.force_modules)),
@@ -429,7 +430,8 @@ class Model(EquilibriumSystems):
         tensions : dict name -> N, optional
             Missing tendons are at 0 N.
         pulls : dict name -> m, optional
-            Pull-in of displacement-controlled tendons.
+            Displacement commands of displacement-controlled tendons (signed, from each
+            tendon's zero; the constraint takes :func:`~.tendons.taut_pull` of them).
         gravity : (3,) m/s², optional
             Default ``robot.gravity``.
         tip_force : (3,) N, optional

@@ -105,6 +105,8 @@ def robot_params(model, robot, stiffness=None, torsion_stiffness=None,
     p[L["tendon_angle"]] = [t.angle for t in robot.tendons]
     p[L["tendon_compliance"]] = [0.0 if t.stiffness is None else 1.0 / t.stiffness
                                  for t in robot.tendons]
+    p[L["tendon_zero"]] = [t.zero for t in robot.tendons]
+    p[L["pretension"]] = [t.pretension for t in robot.tendons]
     p[L["gravity"]] = robot.gravity
     p[L["planar_axis"]] = (0.0, 1.0, 0.0)
     for j, o in enumerate(robot.obstacles if spec.obstacle_kinds else ()):

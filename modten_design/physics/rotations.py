@@ -14,7 +14,30 @@ import numpy as np
 
 __all__ = ["rotation_vector", "exp_map", "twist_angles", "skew_sx", "exp_coefficients_sx",
            "axis_rotation_sx", "joint_local_sx", "exp_coefficient_derivatives_sx",
-           "twist_angle_sx"]
+           "twist_angle_sx", "euler_rotation"]
+
+
+def euler_rotation(angles):
+    """R = Rz(a_z) Ry(a_y) Rx(a_x) of three angles (rad): numpy (3, 3) for numbers, casadi
+    for symbols (the robot file's ``rotation_deg`` order: a frame's orientation in its
+    parent)."""
+    try:
+        ax, ay, az = (float(a) for a in np.asarray(angles, float).reshape(3))
+    except (TypeError, ValueError, RuntimeError):
+        import casadi as ca
+        ax, ay, az = angles[0], angles[1], angles[2]
+        c, s = ca.cos, ca.sin
+        rows = lambda m: ca.vertcat(*[ca.horzcat(*r) for r in m])  # noqa: E731
+    else:
+        c, s = math.cos, math.sin
+        rows = np.array
+    rx = rows([[1, 0, 0], [0, c(ax), -s(ax)], [0, s(ax), c(ax)]])
+    ry = rows([[c(ay), 0, s(ay)], [0, 1, 0], [-s(ay), 0, c(ay)]])
+    rz = rows([[c(az), -s(az), 0], [s(az), c(az), 0], [0, 0, 1]])
+    if rows is np.array:
+        return rz @ ry @ rx
+    import casadi as ca
+    return ca.mtimes(rz, ca.mtimes(ry, rx))
 
 
 # ------------------------------------------------------------------ numpy

@@ -9,7 +9,7 @@ import casadi as ca
 
 from .rotations import skew_sx
 from .stored import stored_function
-from .tendons import joint_tendon_terms_sx
+from .tendons import joint_tendon_terms_sx, taut_pull
 
 __all__ = ["EquilibriumSystems"]
 
@@ -119,7 +119,8 @@ class EquilibriumSystems:
         ``KKT(z, p) -> (F, C, J_F, J_C)``: the equilibrium rows
         ``F = r(q) + Σ_d T_d ∇ℓ_d − Σ_c λ_c ∇g_c`` (force-controlled tendons at their
         tension parameter), the constraint values ``C = [s_d; g_c]`` in m (tendon slack
-        ``s = Σ h − pull − ℓ(q) + T/k_axial``, contact gaps) and their Jacobians in z.  The
+        ``s = Σ h − pull − ℓ(q) + T/k_axial`` with ``pull`` the :func:`~.tendons.taut_pull`
+        of the signed command, the tendon's zero and pretension; contact gaps) and their Jacobians in z.  The
         solver closes the system with an active set: ``C_k = 0`` for active constraints,
         ``z_k = 0`` (zero tension or contact force) for the others.
 
@@ -158,8 +159,9 @@ class EquilibriumSystems:
         C = []
         if nd:
             h = self._p(p, "joint_length")
-            pull = self._p(p, "pull")
             comp = self._p(p, "tendon_compliance")
+            pull = taut_pull(self._p(p, "pull"), self._p(p, "tendon_zero"),
+                             self._p(p, "pretension"), comp)
             for k, j in enumerate(idx):
                 end = self.spec.tendon_ends[j]
                 C.append(ca.sum1(h[0:end + 1]) - pull[j] - self._ell[j] + comp[j] * Td[k])

@@ -10,7 +10,24 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["span_sx", "joint_tendon_terms_sx", "capstan_forces_sx", "tendon_paths"]
+__all__ = ["span_sx", "joint_tendon_terms_sx", "capstan_forces_sx", "tendon_paths",
+           "taut_pull"]
+
+
+def taut_pull(command, zero, pretension, compliance):
+    """Pull-in from the straight, just-taut tendon of a displacement command, m.
+
+    A servo's command ``u`` (m, signed: > 0 pulls in, < 0 releases) is measured from the
+    tendon's zero ``z`` (m), where the straight robot's tendon carries its ``pretension``
+    T0 (N) through the axial compliance c = 1/k (m/N).  The tendon's length constraint
+    ``Σ h − ℓ(q) − pull + c T = 0`` (with T ≥ 0) then takes
+
+        pull = u − z + c T0,
+
+    so at u = z the straight tendon carries T0, and a released tendon goes slack below
+    u = z − T0/k.  numpy or casadi arguments (elementwise).
+    """
+    return command - zero + pretension * compliance
 
 
 def tendon_paths(robot, frames) -> dict:

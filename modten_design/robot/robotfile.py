@@ -33,14 +33,21 @@ _REQUIRED_MODULE = ("joint_length_mm", "segment_length_mm", "segment_mass_g",
                     "segment_radius_mm")
 _TOP_KEYS = {"name", "description", "gravity", "n_modules", "bend_limit_deg", "defaults",
              "section", "tendon", "obstacle", "stiffness", "joint_geometry", "manifest",
-             "calibration"}   # [calibration]: what a calibration fitted (a record, not read)
+             "calibration", "base_frame", "marker", "sensing"}
+#   [sensing]: the sensing hardware (read and checked by modten_design.sensing)
+#   [calibration]: what a calibration fitted (a record, not read); [base_frame] and
+#   [[marker]]: where the base and the measured markers are (read: calibrations write them)
 #: The shape of every container key, checked before any value is read (a new key of the
 #: file adds its line here: ``[calibration]`` and the like are tables).
 _TOP_SHAPES = {"defaults": "table", "section": "array of tables", "tendon": "array of tables",
                "obstacle": "array of tables", "stiffness": "table", "joint_geometry": "table",
-               "calibration": "table", "gravity": "list"}
+               "calibration": "table", "gravity": "list", "base_frame": "table",
+               "marker": "array of tables", "sensing": "table"}
 _STIFFNESS_SHAPES = {"law": "table"}
-_TENDON_KEYS = {"name", "radius_mm", "angle_deg", "end_module", "stiffness_n_per_mm"}
+_TENDON_KEYS = {"name", "radius_mm", "angle_deg", "end_module", "stiffness_n_per_mm",
+                "zero_mm", "pretension_n"}
+_BASE_FRAME_KEYS = {"translation_mm", "rotation_deg"}
+_MARKER_KEYS = {"name", "module", "offset_mm"}
 _STIFFNESS_KEYS = {"law_file", "fea_data", "kind", "nonlinear", "law"}
 _LAW_KEYS = {"kind", "coefficients_nmm_per_deg", "range_mm", "source"}
 
@@ -195,9 +202,19 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
                     f"{source}: radius_mm in {where} is {radius:g} mm, outside module {i}'s "
                     f"segment (segment_radius_mm {m.segment.radius / MM:g}): the tendon's holes "
                     "must lie inside the segments it runs through")
+        zero = (_num(t, "zero_mm", where, source, lo=-1000.0, hi=1000.0,
+                     why="a command zero farther than 1 m from the taut tendon") * MM
+                if "zero_mm" in t else 0.0)
+        t0 = _num(t, "pretension_n", where, source, nonneg=True, hi=1e4,
+                  why="a tendon pretension over 10 kN") if "pretension_n" in t else 0.0
+        if t0 > 0 and ks is None:
+            raise ParameterError(f"{source}: pretension_n in {where} needs stiffness_n_per_mm "
+                                 "(an inextensible tendon's pretension does not change its "
+                                 "length)")
         tendons.append(Tendon(t["name"], radius * MM,
                               _num(t, "angle_deg", where, source, lo=-360.0, hi=360.0,
-                                   why="an angle about +z, in degrees") * DEG, end - 1, ks))
+                                   why="an angle about +z, in degrees") * DEG, end - 1, ks,
+                              zero, t0))
 
     obstacles = []
     for j, o in enumerate(_table(d, "obstacle", source, list, max_len=MAX_OBSTACLES), 1):
@@ -266,12 +283,58 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     bend = (_num(d, "bend_limit_deg", "the top-level table", source, positive=True, hi=180.0,
                  why="a joint cannot bend back past 180°") * DEG
             if "bend_limit_deg" in d else DEFAULT_BEND_LIMIT)
+    frame = _base_frame(d, source)
+    markers = _markers(d, n_mod, source)
     try:
         return Robot(name, tuple(modules), tuple(tendons), tuple(gravity), tuple(obstacles),
                      stiffness_law=law, joint_geometry=geometry, bend_limit=bend,
-                     source=str(source), cubic_law=cubic)
+                     source=str(source), cubic_law=cubic, base_translation=frame[0],
+                     base_rotation=frame[1], markers=markers)
     except ParameterError as exc:
         raise ParameterError(f"{source}: {exc}") from None
+
+
+def _base_frame(d, source):
+    """``[base_frame]``: (translation m, rotation angles rad) of the base in the measurement
+    frame."""
+    where = "[base_frame]"
+    t = _table(d, "base_frame", source)
+    _check_keys(t, _BASE_FRAME_KEYS, where, source)
+    tr = (np.array(_nums(t, "translation_mm", where, source, lo=-1e5, hi=1e5,
+                         why="a base farther than 100 m from the measurement origin")) * MM
+          if "translation_mm" in t else np.zeros(3))
+    rot = (np.array(_nums(t, "rotation_deg", where, source, lo=-360.0, hi=360.0,
+                          why="angles in degrees")) * DEG
+           if "rotation_deg" in t else np.zeros(3))
+    return tuple(tr), tuple(rot)
+
+
+def _markers(d, n_mod, source):
+    """``[[marker]]``: named points on segments (offsets in the lower-face frame)."""
+    from .spec import MarkerSite
+    out, seen = [], set()
+    for j, mk in enumerate(_table(d, "marker", source, list, max_len=MAX_MODULES), 1):
+        where = f"[[marker]] #{j}"
+        _check_keys(mk, _MARKER_KEYS, where, source)
+        for key in ("name", "module", "offset_mm"):
+            if key not in mk:
+                raise ParameterError(f"{source}: missing key {key!r} in {where}")
+        name = string(mk["name"], "name", where, source, nonempty=True, printable=True)
+        if name in seen:
+            raise ParameterError(f"{source}: marker name {name!r} in {where} is used twice")
+        seen.add(name)
+        where = f"[[marker]] {name!r}"
+        module = mk["module"]
+        if module == "tip":
+            module = n_mod
+        integer(module, "module", where, source)
+        if not 1 <= module <= n_mod:
+            raise ParameterError(f"{source}: module in {where} must be within 1..{n_mod} "
+                                 f"(1-based) or \"tip\", got {module}")
+        off = np.array(_nums(mk, "offset_mm", where, source, lo=-1e4, hi=1e4,
+                             why="a marker farther than 10 m from its segment")) * MM
+        out.append(MarkerSite(name, module - 1, tuple(off)))
+    return tuple(out)
 
 
 def _check_law_positive(law, what: str, source: str) -> None:
@@ -423,7 +486,16 @@ def robot_to_dict(robot: Robot) -> dict:
               "end_module": t.end_module + 1}
         if t.stiffness is not None:
             td["stiffness_n_per_mm"] = t.stiffness * MM
+        if t.zero:
+            td["zero_mm"] = t.zero / MM
+        if t.pretension:
+            td["pretension_n"] = t.pretension
         d["tendon"].append(td)
+    if any(robot.base_translation) or any(robot.base_rotation):
+        d["base_frame"] = {"translation_mm": [v / MM for v in robot.base_translation],
+                           "rotation_deg": [v / DEG for v in robot.base_rotation]}
+    d["marker"] = [{"name": mk.name, "module": mk.module + 1,
+                    "offset_mm": [v / MM for v in mk.offset]} for mk in robot.markers]
     d["obstacle"] = [obstacle_to_toml(o) for o in robot.obstacles]
     if robot.joint_geometry is not None:
         geo = robot.joint_geometry.to_mm_dict()
@@ -465,7 +537,11 @@ def robot_toml(robot: Robot, *, manifest: str | None = None) -> str:
     if "joint_geometry" in d:
         lines += ["", "[joint_geometry]"]
         lines += [f"{k} = {_fmt(v)}" for k, v in d["joint_geometry"].items()]
-    for key in ("section", "tendon", "obstacle"):
+    if "base_frame" in d:
+        lines += ["", "[base_frame]   # the base in the measurement frame: x -> R x + t, "
+                  "R = Rz Ry Rx"]
+        lines += [f"{k} = {_fmt(v)}" for k, v in d["base_frame"].items()]
+    for key in ("section", "tendon", "obstacle", "marker"):
         for table in d[key]:
             lines += ["", f"[[{key}]]"]
             lines += [f"{k} = {_fmt(v)}" for k, v in table.items()]

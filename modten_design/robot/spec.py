@@ -33,8 +33,8 @@ from .checks import finite, vec3
 from .obstacles import Box, Capsule, Plane, Sphere
 from ..units import DEG, G, MM, NMM_PER_DEG, NMM_PER_DEG3
 
-__all__ = ["JointSpec", "SegmentSpec", "Module", "Tendon", "Robot", "DEFAULT_BEND_LIMIT",
-           "torsion_ratio"]
+__all__ = ["JointSpec", "SegmentSpec", "Module", "Tendon", "MarkerSite", "Robot",
+           "DEFAULT_BEND_LIMIT", "torsion_ratio"]
 
 #: Default bend limit of a joint, rad: 30°, the largest angle of the paper's FEA protocol
 #: ("bent to 30°", docs/references.md, "ModTen paper"); the stiffness law is only known up to it.
@@ -162,6 +162,14 @@ class Tendon:
     stiffness : float or None
         Axial stiffness of the tendon from motor to anchor, N/m (used under displacement
         control); None: inextensible.
+    zero : float
+        The displacement command, m, at which the straight robot's tendon is just taut
+        plus its pretension's stretch: pulls (signed) are measured from it (default 0: from
+        the straight, just-taut tendon).
+    pretension : float
+        Tension of the straight robot's tendon at the command ``zero``, N (≥ 0; needs
+        ``stiffness``): a released tendon goes slack below ``zero − pretension/stiffness``
+        (:func:`~modten_design.physics.taut_pull`).
     """
 
     name: str
@@ -169,6 +177,8 @@ class Tendon:
     angle: float
     end_module: int
     stiffness: float | None = None
+    zero: float = 0.0
+    pretension: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -186,10 +196,21 @@ class Tendon:
         if self.stiffness is not None:
             object.__setattr__(self, "stiffness", finite(
                 self.stiffness, f"tendon {self.name} stiffness", positive=True))
+        object.__setattr__(self, "zero", finite(self.zero, f"tendon {self.name} zero"))
+        object.__setattr__(self, "pretension", finite(
+            self.pretension, f"tendon {self.name} pretension", nonneg=True))
+        if self.pretension > 0 and self.stiffness is None:
+            raise ParameterError(f"tendon {self.name}: a pretension ({self.pretension:g} N) "
+                                 "needs the tendon's axial stiffness (an inextensible "
+                                 "tendon's length does not change with its tension)")
 
     def __repr__(self) -> str:
         # end_module 1-based, as in robot files and messages
         k = "" if self.stiffness is None else f", {self.stiffness * MM:.4g} N/mm"
+        if self.zero:
+            k += f", zero {self.zero / MM:.4g} mm"
+        if self.pretension:
+            k += f", pretension {self.pretension:.4g} N"
         return (f"Tendon({self.name!r}, radius {self.radius / MM:.4g} mm, angle "
                 f"{self.angle / DEG:.4g}°, end_module={self.end_module + 1}{k})")
 
@@ -197,6 +218,39 @@ class Tendon:
         """Hole position in a face's frame, ``(3,)`` m (on the face, z = 0)."""
         return np.array([self.radius * math.cos(self.angle),
                          self.radius * math.sin(self.angle), 0.0])
+
+
+@dataclass(frozen=True)
+class MarkerSite:
+    """Where a measured marker sits on the robot (a motion-capture marker, a sensor).
+
+    Parameters
+    ----------
+    name : str
+        The name measurement sets use for it (``[[pose.marker]] name``).
+    module : int
+        0-based module whose segment carries it.
+    offset : (3,) float
+        Its position in that segment's lower-face frame, m.
+    """
+
+    name: str
+    module: int
+    offset: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError(f"marker name must be a non-empty string, got {self.name!r}")
+        if isinstance(self.module, bool) or not isinstance(self.module, (int, np.integer)) \
+                or self.module < 0:
+            raise ParameterError(f"marker {self.name} module must be an integer >= 0 "
+                                 f"(0-based), got {self.module!r}")
+        object.__setattr__(self, "module", int(self.module))
+        object.__setattr__(self, "offset", vec3(self.offset, f"marker {self.name} offset"))
+
+    def __repr__(self) -> str:
+        return (f"MarkerSite({self.name!r}, module {self.module + 1}, offset ("
+                + ", ".join(f"{v / MM:.4g}" for v in self.offset) + ") mm)")
 
 
 # =========================================================================== the robot
@@ -227,6 +281,14 @@ class Robot:
         ``[stiffness] nonlinear = true`` does.
     source : str
         Where the robot came from (file name), for messages.
+    base_translation : (3,) float
+        Where the base frame's origin is in the measurement (world) frame, m.
+    base_rotation : (3,) float
+        Angles (rad) of the base frame's orientation in the measurement frame,
+        R = Rz Ry Rx: a point x of the base frame is at ``R x + base_translation`` there
+        (:meth:`base_pose`).  Gravity stays in the base frame.
+    markers : tuple of MarkerSite
+        Named measured points on the robot (their offsets, e.g. calibrated).
     """
 
     name: str
@@ -239,8 +301,26 @@ class Robot:
     bend_limit: float = DEFAULT_BEND_LIMIT
     source: str = ""
     cubic_law: object = None
+    base_translation: tuple = (0.0, 0.0, 0.0)
+    base_rotation: tuple = (0.0, 0.0, 0.0)
+    markers: tuple = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "base_translation",
+                           vec3(self.base_translation, "base_translation"))
+        object.__setattr__(self, "base_rotation", vec3(self.base_rotation, "base_rotation"))
+        object.__setattr__(self, "markers", tuple(self.markers))
+        seen = set()
+        for mk in self.markers:
+            if not isinstance(mk, MarkerSite):
+                raise ParameterError(f"markers must be MarkerSite objects, got "
+                                     f"{type(mk).__name__}")
+            if mk.name in seen:
+                raise ParameterError(f"marker name {mk.name!r} used twice")
+            seen.add(mk.name)
+            if mk.module >= len(self.modules):
+                raise ParameterError(f"marker {mk.name} is on module {mk.module + 1}, past the "
+                                     f"last module {len(self.modules)}")
         object.__setattr__(self, "modules", tuple(self.modules))
         object.__setattr__(self, "tendons", tuple(self.tendons))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
@@ -370,6 +450,16 @@ class Robot:
                 return t
         raise ParameterError(f"unknown tendon {name!r}; this robot has "
                              f"{', '.join(self.tendon_names) or 'no tendons'}")
+
+    def base_pose(self):
+        """(R (3, 3), t (3,)): the base frame in the measurement frame (a base point x is
+        at R x + t there)."""
+        from ..physics import euler_rotation
+        return euler_rotation(self.base_rotation), np.asarray(self.base_translation, float)
+
+    def marker(self, name: str):
+        """The :class:`MarkerSite` called ``name``, or None."""
+        return next((mk for mk in self.markers if mk.name == name), None)
 
     def tendon_index(self, name: str) -> int:
         self.tendon(name)

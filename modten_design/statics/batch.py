@@ -214,11 +214,12 @@ def _case_arrays(robot, loads_batch, shared):
                 if what == "pulls":
                     pulled[k, j] = True
     for what, arr in (("tensions", T), ("pulls", U)):
-        bad = ~np.isfinite(arr) | (arr < 0)
-        if bad.any():
+        bad = ~np.isfinite(arr) | ((arr < 0) if what == "tensions" else False)
+        if bad.any():                   # pulls are signed commands (a release is < 0)
             k, j = map(int, np.argwhere(bad)[0])
-            raise ParameterError(f"loads_batch[{k}] {what}[{names[j]!r}] must be finite and "
-                                 f">= 0 (tendons only pull), got {arr[k, j]}")
+            raise ParameterError(f"loads_batch[{k}] {what}[{names[j]!r}] must be finite"
+                                 + (" and >= 0 (tendons only pull)" if what == "tensions"
+                                    else "") + f", got {arr[k, j]}")
     if common is not None:
         if any(not isinstance(c, Loads) for c in cases):
             raise ParameterError("loads_batch mixes Loads and dicts: give one kind")
@@ -228,7 +229,7 @@ def _case_arrays(robot, loads_batch, shared):
         raise ParameterError("loads_batch: every case must pull the same tendons "
                              "(displacement control is part of the structure)")
     length = robot.total_length()
-    if (U > length).any():
+    if (np.abs(U) > length).any():
         raise ParameterError(f"loads_batch: a pull is longer than the robot ({length:g} m): "
                              "pulls are in metres in the API")
     return T, U, mask, shared, cases

@@ -14,10 +14,12 @@ Units: SI inside (N, m, m/s², N·m); mm appear only in files and the CLI.
 >>> loads = Loads(tensions={"T1": 2.0}, gravity=False)
 >>> loads
 Loads(tensions={'T1': 2.0} N, gravity off)
->>> Loads(pulls={"T1": -1e-3})
+>>> Loads(pulls={"T1": -1e-3})             # a release: signed, from the tendon's zero
+Loads(pulls={'T1': -1 mm})
+>>> Loads(tensions={"T1": -1.0})
 Traceback (most recent call last):
 ...
-modten_design.errors.ParameterError: pulls['T1'] must be >= 0 (m of pull-in), got -0.001
+modten_design.errors.ParameterError: tensions['T1'] must be >= 0 (tendons only pull), got -1.0
 """
 from __future__ import annotations
 
@@ -38,8 +40,9 @@ _EMPTY = MappingProxyType({})
 _ROBOT_DATA = PerObjectCache()          # per robot: tendon names, gravity vector
 
 
-def _named(values, what, unit) -> Mapping:
-    """A read-only dict name -> finite float ≥ 0, the message naming ``what``."""
+def _named(values, what, unit, *, signed=False) -> Mapping:
+    """A read-only dict name -> finite float (≥ 0 unless ``signed``), the message naming
+    ``what``."""
     if values is None:
         return _EMPTY
     if type(values) is not dict and not isinstance(values, Mapping):
@@ -47,7 +50,8 @@ def _named(values, what, unit) -> Mapping:
                              f"{type(values).__name__}")
     out = {}
     for name, v in values.items():
-        if type(v) is float and type(name) is str and 0.0 <= v < math.inf:
+        if type(v) is float and type(name) is str and (0.0 <= v < math.inf or
+                                                       signed and -math.inf < v < 0.0):
             out[name] = v                  # the common case, checked at once
             continue
         if not isinstance(name, str):
@@ -61,7 +65,7 @@ def _named(values, what, unit) -> Mapping:
                                  f"{v!r}") from None
         if not math.isfinite(x):
             raise ParameterError(f"{what}[{name!r}] must be finite, got {v!r}")
-        if x < 0:
+        if x < 0 and not signed:
             kind = "tendons only pull" if what == "tensions" else unit
             raise ParameterError(f"{what}[{name!r}] must be >= 0 ({kind}), got {x}")
         out[name] = x
@@ -155,8 +159,10 @@ class Loads:
     tensions : dict tendon name -> N
         Force control: constant tensions (≥ 0); tendons not named are at 0 N.
     pulls : dict tendon name -> m
-        Displacement control: pull-in from the straight, just-taut state (≥ 0, metres:
-        mm appear only in files and the CLI).  A tendon may not be in both dicts.
+        Displacement control: signed commands (> 0 pulls in, < 0 releases) from each
+        tendon's zero (``Tendon.zero``, default the straight, just-taut tendon); a released
+        tendon goes slack below ``zero − pretension/stiffness`` (metres: mm appear only in
+        files and the CLI).  A tendon may not be in both dicts.
     gravity : bool or (3,) m/s²
         True: the robot's gravity; False: none; or a vector in the base frame.
     tip_force : (3,) N or None
@@ -193,7 +199,7 @@ class Loads:
             d["pulls"], d["forces"], d["moments"] = _EMPTY, (), ()
             return                      # tensions only: the rest are the defaults
         set_ = object.__setattr__
-        set_(self, "pulls", _named(self.pulls, "pulls", "m of pull-in"))
+        set_(self, "pulls", _named(self.pulls, "pulls", "m of pull-in", signed=True))
         both = set(self.tensions) & set(self.pulls)
         if both:
             raise ParameterError(f"tendon {sorted(both)[0]!r} given both a tension and a pull")
@@ -305,7 +311,7 @@ class Loads:
                 robot.tendon(name)
         length = robot.total_length() if self.pulls or self.forces else 0.0
         for name, v in self.pulls.items():
-            if v > length:
+            if abs(v) > length:
                 raise ParameterError(
                     f"pulls[{name!r}] = {v:g} m is longer than the robot ({length:g} m): "
                     "pulls are in metres in the API (mm only in files and the CLI)")

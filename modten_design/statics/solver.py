@@ -215,9 +215,11 @@ def solve_shape(robot, loads=None, *, options=None, q0=None, **keywords) -> Shap
     tensions : dict tendon name -> N, optional
         Force control: constant tensions (≥ 0).  Tendons not named are at 0 N.
     pulls : dict tendon name -> m, optional
-        Displacement control: pull-in length (≥ 0) from the straight, just-taut state.  The
-        tendon's tension is found (0 when it goes slack).  A tendon's ``stiffness`` (N/m)
-        makes it elastic.  A tendon may not be in both dicts.
+        Displacement control: signed commands (> 0 pulls in, < 0 releases) from each
+        tendon's ``zero`` (default the straight, just-taut tendon).  The tendon's tension is
+        found (0 when it goes slack).  A tendon's ``stiffness`` (N/m) makes it elastic; with
+        a ``pretension`` (N) it carries that tension straight at its zero and goes slack
+        below ``zero − pretension/stiffness``.  A tendon may not be in both dicts.
     gravity : bool or (3,) m/s²
         True: ``robot.gravity``; False: none; or a vector in the base frame.
     tip_force : (3,) N, optional
