@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ..tomlfile import check_keys, load_toml, number, numbers
+from ..tomlfile import check_keys, check_shapes, load_toml, number, numbers
 from ..units import DEG, MM
 
 __all__ = ["JointAngleData", "Marker", "Pose", "MeasurementSet", "load_measurements",
@@ -60,6 +60,12 @@ _POSE = {"name", "tensions_n", "pulls_mm", "pull_zero", "gravity_m_s2", "tip_for
          "sliding", "theta_deg", "lambda_deg", "joints", "angle_sd_deg", "angles_csv",
          "csv_pose", "marker", "marker_sd_mm"}
 _MARKER = {"name", "module", "offset_mm", "position_mm", "sd_mm"}
+#: The shape of every container key, checked before any value; a new key adds its line here.
+_TOP_SHAPES = {"pose": "array of tables", "gravity_m_s2": "list"}
+_POSE_SHAPES = {"tensions_n": "table", "pulls_mm": "table", "gravity_m_s2": "list",
+                "tip_force_n": "list", "theta_deg": "list", "lambda_deg": "list",
+                "joints": "list", "marker": "array of tables"}
+_MARKER_SHAPES = {"position_mm": "list"}
 #: keys written without their unit -> the key meant
 _UNITLESS = {"tensions": "tensions_n", "tension": "tensions_n", "tensions_N": "tensions_n",
              "pulls": "pulls_mm", "pull": "pulls_mm", "theta": "theta_deg",
@@ -313,6 +319,11 @@ def measurements_from_dict(d: dict, source: str = "<dict>", base_dir=None,
     if not isinstance(d, dict):
         raise ParameterError(f"{source}: a measurement set must be a table")
     _keys(d, _TOP, "the top-level table", source)
+    check_shapes(d, _TOP_SHAPES, "the top-level table", source)
+    for k, pose in enumerate(d.get("pose", []), 1):
+        check_shapes(pose, _POSE_SHAPES, f"[[pose]] #{k}", source)
+        for j, m in enumerate(pose.get("marker", []), 1):
+            check_shapes(m, _MARKER_SHAPES, f"[[pose]] #{k} [[pose.marker]] #{j}", source)
     base_dir = Path(".") if base_dir is None else Path(base_dir)
     name = d.get("name", Path(source).stem)
     if not isinstance(name, str):
