@@ -1,8 +1,8 @@
 """The package's import graph: layers import downward only.
 
 Walks every module's AST (imports at the top and inside functions alike) and fails on an
-import of the CLI from the library, a cycle between packages, or a private name imported
-from another module.
+import of the CLI from the library, a cycle between packages or between modules, a module
+over 600 lines, or a private name imported from another module.
 """
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "modten_design"
 
 #: The base modules at the package's top level: everything may use them.
-BASE = {"errors", "units", "files", "resources", "tomlfile", "interrupts", "limits", "__init__"}
+BASE = {"errors", "units", "files", "resources", "tomlfile", "interrupts", "limits", "versions",
+        "sysinfo", "__init__"}
 
 
 def _modules():
@@ -47,9 +48,12 @@ def _imports(path, module, is_pkg):
             else:
                 continue
             names = [a.name for a in node.names]
-            if not target:      # from . import x: x is a module or a name of __init__
+            if not target:      # from .. import x: x is a module or a name of __init__
                 for n in names:
-                    yield n, [], node.lineno
+                    if (PKG / f"{n}.py").is_file() or (PKG / n / "__init__.py").is_file():
+                        yield n, [], node.lineno
+                    else:
+                        yield "__init__", [n], node.lineno
                 continue
             yield ".".join(target), names, node.lineno
         elif isinstance(node, ast.Import):
@@ -133,6 +137,40 @@ def test_no_cycle_between_packages():
     assert cycle is None, " -> ".join(cycle) + "\n" + "\n".join(where)
 
 
+def _layers():
+    """{unit: depth} from the drawing in docs/architecture.md, 0 at the top; the base modules
+    (the lines naming only base modules) all get the bottom depth."""
+    drawing = (PKG.parent / "docs" / "architecture.md").read_text().split("```")[1]
+    depth, layers, base = -1, {}, []
+    for line in drawing.splitlines():
+        if not line or line[0] == " ":
+            continue
+        names = [w for w in line.split("  ")[0].split() if w.endswith(("/", ".py"))]
+        if names and all(n.endswith(".py") and n[:-3] in BASE for n in names):
+            base += [n[:-3] for n in names]
+        elif names:
+            depth += 1
+            layers.update({n.rstrip("/").removesuffix(".py"): depth for n in names})
+    return {**layers, **{n: depth + 1 for n in base}}
+
+
+def test_the_drawing_lists_every_package_and_the_base():
+    layers = _layers()
+    units = {_unit(m) for m in MODULES} - {"__init__"}
+    assert not units - set(layers), f"add to docs/architecture.md: {sorted(units - set(layers))}"
+    assert not set(layers) - units, f"not in the package: {sorted(set(layers) - units)}"
+    assert layers["cli"] == 0 and layers["errors"] == max(layers.values())
+
+
+def test_no_arrow_up_the_drawing():
+    """Every import between packages points down docs/architecture.md's drawing."""
+    layers = _layers()
+    bad = [f"{where}: {a} imports {b}, drawn above it"
+           for a, targets in _package_edges().items() for b, where in targets.items()
+           if a in layers and b in layers and layers[b] <= layers[a]]
+    assert not bad, "\n".join(bad)
+
+
 def test_the_inverse_core_sits_below_design_and_calibration():
     """``inverse/`` (the shared NLP core and tension finding) imports neither of its users;
     design and calibration are siblings above it and import each other not at all."""
@@ -160,9 +198,55 @@ def test_no_module_of_a_package_is_named_by_a_prefix():
     assert not bad, "\n".join(bad)
 
 
+MODULES = {module for _, module, _ in GRAPH}
+
+
+def _module_edges():
+    """module -> {imported module: where}; ``from pkg import name`` is an arrow to the
+    submodule ``pkg.name`` if there is one, else to ``pkg`` (its ``__init__``)."""
+    edges = {}
+    for path, module, imports in GRAPH:
+        for target, names, line in imports:
+            nodes = {f"{target}.{n}" if f"{target}.{n}" in MODULES else target
+                     for n in names} or {target}
+            for node in nodes - {module}:
+                if node in MODULES:
+                    edges.setdefault(module, {}).setdefault(
+                        node, f"{path.relative_to(PKG.parent)}:{line}")
+    return edges
+
+
+def test_every_import_resolves_to_a_module_of_the_package():
+    """The graph the cycle tests walk is complete: every import names a module."""
+    bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
+           for path, module, imports in GRAPH for target, _, line in imports
+           if target not in MODULES]
+    assert not bad, "\n".join(bad)
+
+
+def test_no_cycle_between_modules():
+    """No two modules import each other, directly or around a longer loop (an import inside
+    a function counts: it hides a circle from Python, not from a reader)."""
+    edges = _module_edges()
+    cycle = _find_cycle(edges)
+    where = [edges[a][b] for a, b in zip(cycle, cycle[1:])] if cycle else []
+    assert cycle is None, " -> ".join(cycle) + "\n" + "\n".join(where)
+
+
+def test_no_module_over_600_lines():
+    """One concept per module: none is longer than 600 lines."""
+    long = {str(path.relative_to(PKG.parent)): n for path, _, _ in GRAPH
+            if (n := len(path.read_text().splitlines())) > 600}
+    assert not long, long
+
+
 def test_the_cycle_finder_finds_a_cycle():
     assert _find_cycle({"a": {"b": ""}, "b": {"c": ""}, "c": {"a": ""}}) == ["a", "b", "c", "a"]
     assert _find_cycle({"a": {"b": ""}, "b": {"c": ""}}) is None
+    # the module graph holds arrows of imports inside functions and of `from . import x`
+    edges = _module_edges()
+    assert "stiffness.paper" in edges["stiffness.default"]           # inside a function
+    assert "cad.kernel" in edges["cad.mesh"] and "cad" not in edges["cad.mesh"]
 
 
 def test_base_modules_import_only_base_modules():

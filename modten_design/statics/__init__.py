@@ -1,6 +1,4 @@
 """Static equilibrium: the solver, the Shape result, stability and self-contact."""
-from __future__ import annotations
-
 from .loads import (  # noqa: F401
     Loads,
     SolverOptions,

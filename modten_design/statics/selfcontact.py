@@ -6,17 +6,39 @@ parts, so such a shape passes through itself and is not physical.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..physics import PerObjectCache, segment_distance
 from ..units import MM
-from .shape import SelfContact
 
-__all__ = ["self_contacts", "self_contact_warning", "disc_overlap"]
+__all__ = ["SelfContact", "self_contacts", "self_contact_warning", "disc_overlap"]
 
 _ROBOT_DATA = PerObjectCache()
 _CYC1, _CYC2 = [1, 2, 0], [2, 0, 1]
+
+
+@dataclass(frozen=True)
+class SelfContact:
+    """A self-contact found in a solved shape (detected only: the statics has no contact
+    force between the robot's own parts, so such a shape is not physical).
+
+    kind : str
+        ``"capsules"``: the capsules of two non-adjacent segments ``first`` < ``second``
+        (0-based) overlap; ``"faces"``: joint ``second`` (0-based) is folded so far that the
+        discs of the faces bounding it intersect, segment ``first`` = ``second - 1`` below it
+        (−1: the base's top face, taken with the radius of segment 0).
+    first, second : int
+    depth : float
+        Overlap, m: for capsules r_i + r_j − the distance of their axes; for faces the
+        smaller of the depths each face's rim passes beyond the other face's plane.
+    """
+
+    kind: str
+    first: int
+    second: int
+    depth: float
 
 
 def _dot(x, y):

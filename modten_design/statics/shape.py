@@ -1,5 +1,5 @@
-"""The result of a static solve: :class:`Shape`, with its :class:`Contact` and
-:class:`SelfContact` records.
+"""The result of a static solve: :class:`Shape`, with its :class:`Contact` records and its
+self-contacts (:class:`~modten_design.statics.selfcontact.SelfContact`).
 
 A solve stores what it computed (the unknowns, the forward map's outputs, the final Jacobian)
 and the shape derives its fields from them on first access: a loop that reads only
@@ -15,8 +15,10 @@ from functools import cached_property
 import numpy as np
 
 from ..units import DEG, MM
+from .selfcontact import SelfContact  # noqa: F401  (statics.solver imports it from here)
+from .selfcontact import self_contact_warning, self_contacts as _find_self_contacts
 
-__all__ = ["Shape", "Contact", "SelfContact"]
+__all__ = ["Shape", "Contact"]
 
 
 @dataclass(frozen=True)
@@ -41,28 +43,6 @@ class Contact:
         return {"obstacle": self.obstacle, "module": self.module + 1,
                 "point_mm": (self.point / MM).tolist(), "force_n": self.force.tolist(),
                 "magnitude_n": self.magnitude}
-
-
-@dataclass(frozen=True)
-class SelfContact:
-    """A self-contact found in a solved shape (detected only: the statics has no contact
-    force between the robot's own parts, so such a shape is not physical).
-
-    kind : str
-        ``"capsules"``: the capsules of two non-adjacent segments ``first`` < ``second``
-        (0-based) overlap; ``"faces"``: joint ``second`` (0-based) is folded so far that the
-        discs of the faces bounding it intersect, segment ``first`` = ``second - 1`` below it
-        (−1: the base's top face, taken with the radius of segment 0).
-    first, second : int
-    depth : float
-        Overlap, m: for capsules r_i + r_j − the distance of their axes; for faces the
-        smaller of the depths each face's rim passes beyond the other face's plane.
-    """
-
-    kind: str
-    first: int
-    second: int
-    depth: float
 
 
 class Shape:
@@ -331,12 +311,10 @@ class Shape:
     # ------------------------------------------------------------------ checks
     @cached_property
     def self_contacts(self) -> tuple:
-        from .selfcontact import self_contacts
-        return self_contacts(self._robot, self.frames, self.tops, self.lam)
+        return _find_self_contacts(self._robot, self.frames, self.tops, self.lam)
 
     @cached_property
     def warnings(self) -> tuple:
-        from .selfcontact import self_contact_warning
         robot = self._robot
         lam = self.lam
         warns = []

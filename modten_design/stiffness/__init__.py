@@ -1,6 +1,4 @@
 """Joint stiffness: FEA moment-angle tables, k per neck, and diameter laws k(d)."""
-from __future__ import annotations
-
 from .law import (  # noqa: F401
     JointFit,
     StiffnessLaw,
@@ -8,10 +6,10 @@ from .law import (  # noqa: F401
     fit_joint_stiffness,
     fit_stiffness_law,
     compare_laws,
-    default_law,
     LAW_KINDS,
     PUBLISHED_RANGE,
 )
+from .default import default_law  # noqa: F401
 from .cubic import (  # noqa: F401
     CubicStiffnessLaw,
     fit_cubic_stiffness_law,

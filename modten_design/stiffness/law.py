@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +24,7 @@ from .tables import FeaCurve, FeaSweep, read_fea
 from ..units import MM, NMM_PER_DEG
 
 __all__ = ["JointFit", "StiffnessLaw", "LawComparison", "fit_joint_stiffness",
-           "fit_stiffness_law", "compare_laws", "default_law", "LAW_KINDS",
-           "PUBLISHED_RANGE"]
+           "fit_stiffness_law", "compare_laws", "LAW_KINDS", "PUBLISHED_RANGE"]
 
 #: The law kinds: coefficients act on d in mm and give k in N·mm/deg (the JSON convention).
 #:   quadratic: k = c0 + c1 d + c2 d²              (the paper's fit; an interpolant only)
@@ -589,24 +587,3 @@ def compare_laws(joints, kinds=LAW_KINDS, *, source: str = "") -> LawComparison:
                                          L.loo_rmse if math.isfinite(L.loo_rmse) else math.inf,
                                          L.residual_std))
     return LawComparison(laws=tuple(laws), best=ranked[0])
-
-
-@lru_cache(maxsize=4)
-def default_law(kind: str = "auto") -> StiffnessLaw:
-    """The law fitted to the bundled FEA tables of the reference ModTen joint.
-
-    See ``fea_data/README.md`` for how those tables are computed.  ``kind="auto"`` picks the
-    best monotone law by leave-one-out error (:func:`compare_laws`).  ``kind="paper"`` is
-    :func:`modten_design.stiffness.paper_law`: the law that reproduces the paper's published
-    2 → 8 N·mm/deg on purpose (``[stiffness] kind = "paper"``), not the robot's physics.
-    """
-    from ..resources import bundled_path
-
-    if kind == "paper":
-        from .paper import paper_law
-        return paper_law()
-    from .stored import stored_law
-    folder = bundled_path("fea_data")
-    # kept on disk across processes: the fit is most of a light command's time
-    return stored_law(folder, kind, lambda: fit_stiffness_law(
-        fit_joint_stiffness(folder), kind, source="bundled fea_data (reference ModTen joint)"))
