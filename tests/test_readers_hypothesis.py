@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from modten_design.errors import ModtenError
@@ -297,3 +297,272 @@ def test_argument_converters_raise_only_modten_errors(text, option):
     else:
         out = _only_modten_errors(parse_necks, text)
     assert out is None or out is not None
+
+
+# ================================================================== the place is named
+def _containers(obj, prefix=()):
+    """Key paths (string keys only) whose value is a table or a list."""
+    return [p for p in _paths(obj, prefix) if isinstance(p[-1], str)
+            and isinstance(_at(obj, p), (dict, list))]
+
+
+def _at(obj, path):
+    for k in path:
+        obj = obj[k]
+    return obj
+
+
+SCALAR = st.one_of(st.integers(-5, 5), st.floats(-10, 10), st.booleans(), st.text(max_size=4))
+WRONG_SHAPE = {dict: st.one_of(SCALAR, st.lists(st.integers(0, 3), max_size=2)),
+               list: st.one_of(SCALAR, st.dictionaries(st.sampled_from(["a", "kind"]),
+                                                       st.integers(0, 3), max_size=1))}
+
+
+def _wrong_shape_case(base, data):
+    """``base`` with one container replaced by a value of another shape, and its key."""
+    d = copy.deepcopy(base)
+    path = data.draw(st.sampled_from(_containers(d)))
+    old = _at(d, path)
+    new = data.draw(WRONG_SHAPE[dict if isinstance(old, dict) else list])
+    _at(d, path[:-1])[path[-1]] = new
+    return d, path[-1]
+
+
+MEAS = {"name": "m", "angle_sd_deg": 0.5, "marker_sd_mm": 0.5, "gravity_m_s2": [0, 0, -9.81],
+        "pose": [{"name": "a", "tensions_n": {"T1": 1.0}, "theta_deg": [0.0, 1.0, 2.0],
+                  "lambda_deg": [1.0, 2.0, 3.0], "joints": [1, 2, 3], "tip_force_n": [0, 0, 0]},
+                 {"name": "b", "pulls_mm": {"T2": 2.0}, "pull_zero": "taut",
+                  "marker": [{"module": "tip", "offset_mm": 35.0,
+                              "position_mm": [1.0, 2.0, 150.0], "sd_mm": 0.5}]}]}
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(data=st.data(), which=st.sampled_from(["robot", "task", "measurements"]))
+def test_a_wrong_shape_is_refused_naming_the_file_and_the_key(data, which, folder):
+    """A table or list replaced by a scalar, or a table by a list (and back): a ModtenError
+    whose message names the file and the key, before any value of the file is used."""
+    from modten_design.calibration import measurements_from_dict
+    from modten_design.design import task_from_dict
+    from modten_design.robot import robot_from_dict
+    base, read = {"robot": (ROBOT, lambda d: robot_from_dict(d, source="bad.toml")),
+                  "task": (TASK, lambda d: task_from_dict(d, source="bad.toml",
+                                                          base_dir=folder)),
+                  "measurements": (MEAS, lambda d: measurements_from_dict(
+                      d, source="bad.toml"))}[which]
+    d, key = _wrong_shape_case(base, data)
+    with pytest.raises(ModtenError) as info:
+        read(d)
+    text = str(info.value)
+    assert text.startswith("bad.toml: ") and key in text, (key, text)
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(data=st.data())
+def test_measurement_reader_raises_only_modten_errors(data):
+    from modten_design.calibration import measurements_from_dict
+    _only_modten_errors(measurements_from_dict, _mutate(MEAS, data), source="fuzz.toml")
+
+
+# ================================================================== joint geometry files
+TOML_LITERAL = st.sampled_from(["12.0", "24", "0", "-1", "1e300", "nan", "inf", "true", '"12"',
+                                '"arc"', '"cosine"', "[1, 2]", "{a = 1}", "5", "1.5", "0.4",
+                                "1000.5", '""', "[]", "{}"])
+GEOMETRY_KEYS = st.sampled_from(["end_diameter_mm", "length_mm", "bore_diameter_mm",
+                                 "tab_height_mm", "tab_root_width_mm", "tab_tip_width_mm",
+                                 "tab_depth_mm", "nozzle_width_mm", "neck_diameter_mm",
+                                 "profile", "end_diam_mm", "length", "joint"])
+
+
+def _geometry_text(data):
+    lines = [f"{data.draw(GEOMETRY_KEYS)} = {data.draw(TOML_LITERAL)}"
+             for _ in range(data.draw(st.integers(0, 4)))]
+    layout = data.draw(st.sampled_from(["top", "joint", "scalar"]))
+    if layout == "joint":
+        return "[joint]\n" + "\n".join(lines) + "\n"
+    if layout == "scalar":
+        return f"joint = {data.draw(TOML_LITERAL)}\n" + "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
+
+
+class _Accepted(ModtenError):
+    """Raised in place of the work, once every input has been accepted."""
+
+
+def _cli(argv, capsys):
+    from modten_design.cli import main
+    try:
+        status = main(argv)
+    except SystemExit as exc:
+        status = exc.code
+    return status, capsys.readouterr()
+
+
+def _holds_the_promise(status, captured, before, folder, argv):
+    """Exit 2, one line naming a file or an option of ``argv`` (or the stand-in for the
+    work), no traceback, nothing written."""
+    err = captured.err.strip()
+    assert "Traceback" not in captured.err, captured.err
+    assert status == 2, (argv, status, err)
+    assert len(err.splitlines()) == 1, err
+    event("accepted" if "accepted:" in err else "refused")
+    if "accepted:" not in err:
+        named = [a for a in argv if a.startswith("-") or "." in a]
+        assert any(a.split("=", 1)[0] in err for a in named), (argv, err)
+    assert sorted(p.name for p in folder.iterdir()) == before
+
+
+@settings(max_examples=50, **SETTINGS)
+@given(data=st.data())
+def test_cli_geometry_files_hold_the_promise(data, folder, capsys, monkeypatch):
+    """``mesh joint --geometry`` with any geometry file: exit 2 with one line naming the file
+    or the option, nothing written; a joint it accepts is valid (the mesher, a stand-in here,
+    gets a joint that builds)."""
+    import modten_design.cad as cad
+    monkeypatch.chdir(folder)
+
+    def stand_in(joint, **kw):
+        from modten_design.joint import HourglassJoint
+        assert isinstance(joint, HourglassJoint)
+        raise _Accepted("accepted: the joint builds")
+    monkeypatch.setattr(cad, "mesh_joint", stand_in)
+    (folder / "g.toml").write_text(_geometry_text(data))
+    argv = ["mesh", "joint", "--neck", data.draw(st.sampled_from(["4.5", "3", "8", "1"])),
+            "-o", "j.stl", "--geometry", "g.toml"]
+    if data.draw(st.booleans()):
+        argv += [data.draw(st.sampled_from(["--bore", "--end", "--length"])),
+                 data.draw(st.sampled_from(["1.5", "0", "-1", "20", "nan"]))]
+    before = sorted(p.name for p in folder.iterdir())
+    status, captured = _cli(argv, capsys)
+    _holds_the_promise(status, captured, before, folder, argv)
+
+
+# ================================================================== material curves
+UNIAXIAL_HEADERS = ["stretch", "strain", "strain_pct", "stress_mpa", "stress_kpa", "x"]
+CURVE_CELL = st.one_of(st.sampled_from(["0", "1", "1.1", "1.2", "1.3", "1.5", "2", "-0.5", "0.5",
+                                        "50", "nan", "", "abc"]),
+                       st.floats(-3, 3, allow_nan=False).map(lambda v: f"{v:.3g}"))
+
+
+def _curve_csv(data):
+    """A uniaxial table: either a plausible curve with a few points changed, or any cells."""
+    if data.draw(st.booleans()):
+        n = data.draw(st.integers(1, 8))
+        lam = [1.0 + 0.1 * i for i in range(n)]
+        p = [2.0 * (x - x ** -2) * 4.4 for x in lam]          # a neo-Hookean, MPa
+        for _ in range(data.draw(st.integers(0, 2))):
+            i = data.draw(st.integers(0, n - 1))
+            p[i] = data.draw(st.floats(-10, 10, allow_nan=False))
+        return "stretch,stress_mpa\n" + "".join(f"{a:g},{b:g}\n" for a, b in zip(lam, p))
+    header = data.draw(st.lists(st.sampled_from(UNIAXIAL_HEADERS), min_size=1, max_size=3))
+    rows = data.draw(st.lists(st.lists(CURVE_CELL, min_size=len(header),
+                                       max_size=len(header)), max_size=6))
+    return ",".join(header) + "\n" + "".join(",".join(r) + "\n" for r in rows)
+
+
+@settings(max_examples=80, **SETTINGS)
+@given(data=st.data(), model=st.sampled_from(["neo-hookean", "mooney-rivlin"]))
+def test_material_curve_reader_and_fit_hold_the_promise(data, model, folder):
+    """Any table: a ModtenError naming the file, or a fit on a curve that can define the
+    law (enough tension points, rising within the scatter allowed, a positive modulus)."""
+    import numpy as np
+    from modten_design.fea import fit_uniaxial_csv, read_uniaxial_csv
+    from modten_design.fea.hyperelastic import NOISE_FRACTION, min_tension_points
+    p = folder / "curve.csv"
+    p.write_text(_curve_csv(data))
+    try:
+        fit = fit_uniaxial_csv(p, model=model)
+    except ModtenError as exc:
+        event("refused")
+        assert "curve.csv" in str(exc), str(exc)
+        return
+    event("accepted")
+    lam, stress = read_uniaxial_csv(p)
+    assert np.unique(lam[lam > 1]).size >= min_tension_points(model)
+    order = np.argsort(lam)
+    tol = NOISE_FRACTION * np.abs(stress).max()
+    assert np.all(stress[order] >= np.maximum.accumulate(stress[order]) - tol * (1 + 1e-12))
+    assert np.all(stress[lam > 1] > -tol) and fit.model.shear_modulus > 0
+    assert np.isfinite(fit.r_squared) and fit.n_points == lam.size
+
+
+# ================================================================== FE table metadata, sweeps
+META_VALUE = st.one_of(st.sampled_from(["5", "true", "null", '"x"', "[1, 2]", '{"a": 1}',
+                                        "[[[[", "{", "[" * 3000, "[1.0, 2.0]", "{}"]),
+                       st.text(max_size=5))
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(data=st.data())
+def test_fea_table_metadata_holds_the_promise(data, folder):
+    from modten_design.stiffness import read_fea_table
+    from modten_design.stiffness.tables import _META_SHAPES
+    keys = st.sampled_from(sorted(_META_SHAPES) + ["neck_mm", "source", "bc"])
+    lines = [f"# {data.draw(keys)}: {data.draw(META_VALUE)}"
+             for _ in range(data.draw(st.integers(1, 3)))]
+    p = folder / "neck_5.0mm.csv"
+    p.write_text("\n".join(lines) + "\nangle_deg,moment_nmm\n0,0\n3,1\n6,2\n")
+    try:
+        curves = read_fea_table(p)
+    except ModtenError as exc:
+        assert "neck_5.0mm.csv" in str(exc)
+        return
+    kinds = {"table": dict, "list": list}
+    for c in curves:
+        for key, shape in _META_SHAPES.items():
+            assert key not in c.metadata or isinstance(c.metadata[key], kinds[shape])
+
+
+SWEEP = {"format": "modten-fea-sweep/2", "complete": True, "failed": [],
+         "necks": [{"neck_mm": 5.0, "file": "neck_5.0mm.csv"}],
+         "tables": [{"neck_mm": 5.0, "file": "neck_5.0mm.csv", "bytes": 0, "sha256": ""}]}
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(data=st.data())
+def test_sweep_folder_manifests_hold_the_promise(data, tmp_path_factory):
+    from modten_design.stiffness import read_fea
+    from modten_design.stiffness.manifest import table_entry
+    out = tmp_path_factory.mktemp("sweep")
+    table = out / "neck_5.0mm.csv"
+    table.write_text("angle_deg,moment_nmm\n0,0\n3,1\n")
+    base = copy.deepcopy(SWEEP)
+    base["tables"][0].update(table_entry(table))
+    d = _mutate(base, data)
+    (out / "sweep.json").write_text(json.dumps(d))
+    try:
+        sweep = read_fea(out)
+    except ModtenError as exc:
+        assert str(out) in str(exc) or "sweep.json" in str(exc), str(exc)
+        return
+    assert len(sweep.curves) == 1       # accepted: the one table, as listed
+
+
+# ================================================================== fea sweep options
+@settings(max_examples=50, **SETTINGS)
+@given(data=st.data())
+def test_cli_fea_sweep_options_hold_the_promise(data, folder, capsys, monkeypatch):
+    """Random options and material files to ``fea sweep`` (the FE solve replaced by a
+    stand-in): exit 2 with one line naming an option or a file as typed, nothing written."""
+    import sys
+    sweep_module = sys.modules["modten_design.fea.sweep"]
+
+    def stand_in(*args, **kw):
+        raise _Accepted("accepted: every input was checked")
+    monkeypatch.setattr(sweep_module, "_run", stand_in)
+    monkeypatch.chdir(folder)
+    (folder / "m.csv").write_text(_curve_csv(data))
+    argv = ["fea", "sweep", "--necks", data.draw(st.sampled_from(["4", "3,5", "3:7:1", "4,4"])),
+            "-o", "fo"]
+    options = {"--step-deg": ["3", "0", "-1", "nan", "1e-9", "7"],
+               "--max-angle-deg": ["30", "0", "1000", "-3", "inf"],
+               "--substeps": ["1", "0", "1000000"], "--jobs": ["1", "0", "-2"],
+               "--poisson": ["0.47", "0.5", "nan", "-1"], "--bore": ["1.5", "-1", "nan", "9"],
+               "--end": ["12", "3", "0"], "--centre-mm": ["0,12", "a,b", "1", "nan,1"],
+               "--bc": ["pivot", "tendon", "face"], "--tendon-radius-mm": ["11", "-1", "nan"],
+               "--preload-n": ["0", "-1", "nan"], "--material": ["m.csv", "tpu95a", "bogus"],
+               "--model": ["neo-hookean", "mooney-rivlin"]}
+    for opt in data.draw(st.lists(st.sampled_from(sorted(options)), max_size=3, unique=True)):
+        argv += [opt, data.draw(st.sampled_from(options[opt]))]
+    before = sorted(p.name for p in folder.iterdir())
+    status, captured = _cli(argv, capsys)
+    _holds_the_promise(status, captured, before, folder, argv)
