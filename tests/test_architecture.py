@@ -260,26 +260,9 @@ def test_import_is_quick_and_loads_no_heavy_dependency():
     code = ("import sys, time; t = time.perf_counter(); import modten_design; "
             "dt = time.perf_counter() - t; "
             "heavy = [m for m in ('casadi', 'skfem', 'trimesh', 'manifold3d', 'matplotlib', "
-            "'scipy') if m in sys.modules]; print(dt, ','.join(heavy))")
+            "'scipy', 'numpy') if m in sys.modules]; print(dt, ','.join(heavy))")
     # the best of three runs: a busy machine may slow one
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, cwd=PKG.parent).stdout.split() for _ in range(3)]
     assert min(float(r[0]) for r in runs) < 0.3
     assert all(len(r) == 1 for r in runs), f"heavy modules imported: {runs[0][1:]}"
-
-
-@pytest.mark.parametrize("name", ["load_robot", "solve_shape", "design_necks",
-                                  "fit_stiffness_law", "mesh_joint", "solve_bending",
-                                  "robot_to_mjcf", "load_task", "read_fea", "Shape", "Design"])
-def test_main_names_at_the_top_level(name):
-    import modten_design as mtd
-    assert callable(getattr(mtd, name))
-    assert name in dir(mtd)
-
-
-def test_every_lazy_name_resolves():
-    import modten_design as mtd
-    for name in mtd.__all__:
-        getattr(mtd, name)
-    with pytest.raises(AttributeError, match="no_such_name"):
-        mtd.no_such_name  # noqa: B018

@@ -59,7 +59,7 @@ def test_a_robot_given_by_necks_solves_from_the_checkout():
         assert shape.converged and shape.tip[0] > 0.1
         # the opt-in nonlinear joints fit their law to the same bundled tables
         text = (root / "examples" / "modten10.toml").read_text()
-        nonlinear = mtd.robot_from_dict(__import__("tomllib" if sys.version_info >= (3, 11) else "tomli").loads(
+        nonlinear = mtd.robot.robot_from_dict(__import__("tomllib" if sys.version_info >= (3, 11) else "tomli").loads(
             text + "\\n[stiffness]\\nnonlinear = true\\n"), "nonlinear.toml")
         assert nonlinear.cubic_law is not None
         print("tip_mm", *(round(float(v) * 1e3, 3) for v in shape.tip))

@@ -5,8 +5,6 @@ equilibrium-constrained fit (:mod:`.problem`, :mod:`.nlp`, :mod:`.calibrate`), t
 robot file (:mod:`.robotfile`) and synthetic measurements for tests and examples
 (:mod:`.synthetic`).  A measured pose is a load case of :mod:`modten_design.inverse`.
 """
-from __future__ import annotations
-
 from .measurements import (  # noqa: F401
     JointAngleData,
     Marker,

@@ -1,6 +1,4 @@
 """The ModTen pose conventions, measured-angle files and shape comparison."""
-from __future__ import annotations
-
 from .angles import (  # noqa: F401
     direction,
     angles_from_direction,

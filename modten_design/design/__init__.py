@@ -6,8 +6,6 @@ optimum, robust refinement (:mod:`.robust`), catalog necks (:mod:`.catalog`), se
 (:mod:`.lengths`) and the print-tolerance report (:mod:`.tolerance`); the design task file
 (:mod:`.task`) and its options (:mod:`.options`); the results (:mod:`.results`).
 """
-from __future__ import annotations
-
 from .closed_form import (  # noqa: F401
     closed_form_stiffness,
     strain_bend_limit,

@@ -1,6 +1,4 @@
 """Exports to other tools: MuJoCo (MJCF) and ROS (URDF)."""
-from __future__ import annotations
-
 from .mjcf import (  # noqa: F401
     robot_to_mjcf,
     mujoco_equilibrium,

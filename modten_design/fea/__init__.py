@@ -1,6 +1,4 @@
 """Open FE characterisation of hourglass joints (scikit-fem): mesh, hyperelastic solve, sweeps."""
-from __future__ import annotations
-
 from ..versions import require
 
 require("scikit-fem")

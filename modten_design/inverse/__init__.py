@@ -7,8 +7,6 @@ parameters).  :mod:`.evaluate` is the independent forward check; :mod:`.tensions
 tendon tensions or pulls that reach targets on a given robot.  Neck design
 (:mod:`modten_design.design`) and calibration (:mod:`modten_design.calibration`) build on it.
 """
-from __future__ import annotations
-
 from .targets import (  # noqa: F401
     PointTarget,
     WaypointsTarget,

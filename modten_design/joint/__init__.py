@@ -1,6 +1,4 @@
 """The hourglass joint: one geometry shared by the FE and the CAD code, and its printed material."""
-from __future__ import annotations
-
 from .hourglass import (  # noqa: F401
     HourglassJoint,
     PROFILES,

@@ -5,9 +5,8 @@ rotations (log/exp maps, twist), geometry (segment and box distances), tendons (
 paths, capstan friction), contact (candidates and normals), parameters (the vector ``p``);
 ``model`` assembles the energy, residual and Jacobians.
 """
-from __future__ import annotations
-
-import casadi  # noqa: F401  (every module below needs it; imported first to be checked)
+# every module below needs casadi; imported first, so that require() can check it
+import casadi as _casadi  # noqa: F401
 
 from ..versions import require
 

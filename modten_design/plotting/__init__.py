@@ -6,9 +6,7 @@ Every picture is drawn in a fixed, stated view of the robot's base frame (:mod:`
 x–z, y–z, x–y, orthographic 3D or a chosen plane, never chosen from the shape), and every
 picture file is written by :func:`save_figure` (the format of its suffix, atomically).
 """
-from __future__ import annotations
-
-import importlib
+import importlib as _importlib
 
 from ..versions import require
 
@@ -32,7 +30,7 @@ _WHERE = {"plot_shape": "shape", "tendon_paths": "shape", "plot_design": "design
 
 def __getattr__(name):
     if name in _WHERE:
-        value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+        value = getattr(_importlib.import_module(f".{_WHERE[name]}", __name__), name)
         globals()[name] = value
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

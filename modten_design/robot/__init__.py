@@ -1,6 +1,4 @@
 """The robot: joint, segment, tendon and obstacle specs, and the robot file (TOML)."""
-from __future__ import annotations
-
 from .obstacles import (  # noqa: F401
     Plane,
     Sphere,
