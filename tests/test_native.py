@@ -255,3 +255,30 @@ def test_threaded_batches_work_in_a_forked_child(cache):
 
 def _batch_tips(robot, T):
     return solve_shapes(robot, T, compiled=True, threads=2).tip
+
+
+def test_warm_driver_keeps_its_factor_and_restores_a_failed_start(cache, rng):
+    # a quadratic energy has one Jacobian: from the kept factor a new load is one exact
+    # chord step, with no full evaluation; a failure leaves the start in place
+    n = 6
+    M = rng.normal(size=(n, n))
+    A = M @ M.T + n * np.eye(n)
+    fn = system_of(lambda z, p: 0.5 * ca.mtimes([z.T, ca.DM(A), z]) - ca.dot(p, z), n, n)
+    warm = N.NativeNewton(fn, cache_dir=cache).warm(tol=1e-12, refine=1e-3)
+    assert len(warm.factor) == N.factor_size(n)
+    for k in range(3):
+        warm.p[:] = rng.normal(size=n)
+        assert warm.solve() == N.CONVERGED
+        np.testing.assert_allclose(warm.z, np.linalg.solve(A, warm.p), rtol=1e-11,
+                                   atol=1e-13)
+        full, res = warm.info[2], warm.info[3]
+        assert (full, res) == ((1, 1) if k == 0 else (0, 2)), warm.info
+        assert warm.info[4] == pytest.approx(warm.z @ warm.z, rel=1e-12)
+    start = warm.z.copy()
+    warm.opt[1] = 0                      # no iteration allowed: the iteration limit
+    warm.p[:] += 1.0
+    assert warm.solve() == N.ITERATION_LIMIT
+    np.testing.assert_array_equal(warm.z, start)
+    warm.opt[1] = 60
+    warm.forget()
+    assert warm.solve() == N.CONVERGED and warm.info[2] == 1

@@ -29,7 +29,8 @@ import numpy as np
 
 __all__ = ["CONVERGED", "ITERATION_LIMIT", "STALLED", "NOT_FINITE", "NOT_DEFINITE",
            "FAILED", "MAX_UNKNOWNS", "BATCH_STEP", "chol_solve_sx", "residual_function",
-           "native_applies", "driver_source", "library_parts", "NativeNewton"]
+           "native_applies", "driver_source", "library_parts", "NativeNewton", "WarmNewton",
+           "factor_size"]
 
 #: Status codes of the C driver.
 CONVERGED, ITERATION_LIMIT, STALLED, NOT_FINITE, NOT_DEFINITE, FAILED = range(6)
@@ -80,7 +81,6 @@ def chol_solve_sx(A, rhs):
 #: of :func:`driver_source` (see the module's docstring for the algorithm).
 DRIVER = r"""
 /* ---- modten_design native Newton (codegen/native.py) ---- */
-#define MTD_DONE(code) { info[2] = k.n_full; info[3] = k.n_res; return code; }
 typedef struct { casadi_real *Fraw, *Jraw, *A, *d; casadi_int *iw; casadi_real *w;
                  casadi_int n_full, n_res; } mtd_work;
 
@@ -153,30 +153,45 @@ static void mtd_step(const mtd_work* k, const casadi_real* F, casadi_real* s,
     if (big > max_step) for (i = 0; i < MTD_NZ; ++i) s[i] *= max_step / big;
   }
 }
-/* z (in: the start, out: the last iterate), p, opt = {tol, max_iter, max_step},
-   info = {iterations, residual max-norm, full evaluations, residual evaluations};
-   iw, w: the system's work arrays.
+/* The Newton of MTD_SOLVE and MTD_WARM.  z (in: the start, out: the last iterate), p,
+   opt = {tol, max_iter, max_step, ...}, info = {iterations, residual max-norm, full
+   evaluations, residual evaluations, z.z}; iw, w: the system's work arrays; A, d: the
+   Cholesky factor and its pivots' reciprocals; *kept: in, 1 when A, d hold a positive
+   definite factor (of an earlier point) to take chord steps on first; out, 1 when they
+   hold one after a converged solve.  The chord steps go on to ||F||^2 <= ref_phi * NZ tol^2
+   and max|F| <= ref_max tol.
    Returns 0 converged, 1 iteration limit, 2 line search stalled, 3 residual not finite,
    4 Jacobian not positive definite, 5 evaluation failed. */
-CASADI_SYMBOL_EXPORT int MTD_SOLVE(casadi_real* z, const casadi_real* p,
-                                   const casadi_real* opt, casadi_real* info,
-                                   casadi_int* iw, casadi_real* w) {
-  casadi_real F[MTD_NZ], s[MTD_NZ], zt[MTD_NZ], Ft[MTD_NZ], A[MTD_NZ * MTD_NZ], d[MTD_NZ];
+#define MTD_END(code) { info[2] = k.n_full; info[3] = k.n_res; info[4] = mtd_dot(z, z); \
+                        *kept = (code) == 0 && good; return code; }
+static int mtd_newton(casadi_real* z, const casadi_real* p, const casadi_real* opt,
+                      casadi_real* info, casadi_int* iw, casadi_real* w, casadi_real* A,
+                      casadi_real* d, int* kept, casadi_real ref_phi, casadi_real ref_max) {
+  casadi_real F[MTD_NZ], s[MTD_NZ], zt[MTD_NZ], Ft[MTD_NZ];
   casadi_real Fraw[MTD_NF + 1], Jraw[MTD_NJ + 1];
   casadi_real tol = opt[0], max_step = opt[2], gate, phi, phit, t, nf;
   casadi_int max_iter = (casadi_int) opt[1], it = 0, i;
   int definite, fresh = 1;                  /* fresh: the factor is the one at z */
+  int good;                                 /* A, d hold a positive definite factor */
   mtd_work k;
   k.Fraw = Fraw; k.Jraw = Jraw; k.A = A; k.d = d; k.iw = iw; k.w = w;
   k.n_full = k.n_res = 0;
   info[2] = info[3] = 0;
   gate = MTD_NZ * tol * tol;
-  if (mtd_full(z, p, F, &k, &definite)) return 5;
+  if (*kept) {                              /* an earlier point's factor: chord first */
+    *kept = 0;
+    if (mtd_res(z, p, F, &k)) return 5;
+    definite = good = 1; fresh = 0;
+  } else {
+    *kept = 0;
+    if (mtd_full(z, p, F, &k, &definite)) return 5;
+    good = definite;
+  }
   phi = mtd_dot(F, F);
   /* phase A: the Newton step, then chord steps on the same factor */
   if (definite && isfinite(phi) && !(phi <= gate && mtd_maxabs(F) <= tol)) {
     mtd_step(&k, F, s, max_step);
-    while (it < max_iter && !(phi <= 1e-6 * gate && mtd_maxabs(F) <= 1e-3 * tol)) {
+    while (it < max_iter && !(phi <= ref_phi * gate && mtd_maxabs(F) <= ref_max * tol)) {
       for (i = 0; i < MTD_NZ; ++i) zt[i] = z[i] + s[i];
       if (mtd_res(zt, p, Ft, &k)) return 5;
       phit = mtd_dot(Ft, Ft);
@@ -186,43 +201,84 @@ CASADI_SYMBOL_EXPORT int MTD_SOLVE(casadi_real* z, const casadi_real* p,
       mtd_step(&k, F, s, max_step);
     }
   }
-  if (phi <= gate && (nf = mtd_maxabs(F)) <= tol) { info[0] = it; info[1] = nf; MTD_DONE(0) }
+  if (phi <= gate && (nf = mtd_maxabs(F)) <= tol) { info[0] = it; info[1] = nf; MTD_END(0) }
   /* phase B: damped Newton */
-  if (!fresh && mtd_full(z, p, F, &k, &definite)) return 5;
+  if (!fresh) {
+    if (mtd_full(z, p, F, &k, &definite)) return 5;
+    good = definite;
+  }
   phi = mtd_dot(F, F);
   for (; it < max_iter; ++it) {
     if (phi <= gate) {
       nf = mtd_maxabs(F);
-      if (nf <= tol) { info[0] = it; info[1] = nf; MTD_DONE(0) }
+      if (nf <= tol) { info[0] = it; info[1] = nf; MTD_END(0) }
     } else if (!isfinite(phi)) {
       nf = mtd_maxabs(F);
-      if (!isfinite(nf)) { info[0] = it; info[1] = nf; MTD_DONE(3) }
+      if (!isfinite(nf)) { info[0] = it; info[1] = nf; MTD_END(3) }
     }
-    if (!definite) { info[0] = it; info[1] = mtd_maxabs(F); MTD_DONE(4) }
+    if (!definite) { info[0] = it; info[1] = mtd_maxabs(F); MTD_END(4) }
     mtd_step(&k, F, s, max_step);
     t = 1.0;
     for (;;) {                               /* a trial's factor replaces z's: s is kept */
       for (i = 0; i < MTD_NZ; ++i) zt[i] = z[i] + t * s[i];
       if (mtd_full(zt, p, Ft, &k, &definite)) return 5;
+      good = definite;
       phit = mtd_dot(Ft, Ft);
       if (phit <= (1.0 - 1e-4 * t) * phi && isfinite(phit)) break;
       t *= 0.5;
-      if (t < 1e-6) { info[0] = it + 1; info[1] = mtd_maxabs(F); MTD_DONE(2) }
+      if (t < 1e-6) { info[0] = it + 1; info[1] = mtd_maxabs(F); MTD_END(2) }
     }
     for (i = 0; i < MTD_NZ; ++i) { z[i] = zt[i]; F[i] = Ft[i]; }
     phi = phit;
   }
   nf = mtd_maxabs(F);
   info[0] = max_iter; info[1] = nf;
-  MTD_DONE(nf <= tol ? 0 : 1)
+  MTD_END(nf <= tol ? 0 : 1)
 }
-/* B cases: Z (B, NZ) row-major, P (B, NP); info (B, 4); status (B). */
+/* One solve from z: opt = {tol, max_iter, max_step}, info (5); the chord steps go on to a
+   thousandth of tol (a result agrees with a full Newton's far below the tolerance). */
+CASADI_SYMBOL_EXPORT int MTD_SOLVE(casadi_real* z, const casadi_real* p,
+                                   const casadi_real* opt, casadi_real* info,
+                                   casadi_int* iw, casadi_real* w) {
+  casadi_real A[MTD_NZ * MTD_NZ], d[MTD_NZ];
+  int kept = 0;
+  return mtd_newton(z, p, opt, info, iw, w, A, d, &kept, 1e-6, 1e-3);
+}
+/* The hot path: a solve that keeps its factor for the next (fac = {A (NZ*NZ), d (NZ),
+   the start z (NZ), flag}: flag 1 when A, d hold a positive definite factor).  From a kept
+   factor the solve starts with chord steps (residual evaluations only); a step that does
+   not cut ||F|| by 4 hands over to the damped Newton with a fresh factor.  opt[3]: how far
+   below tol the chord steps go (as MTD_SOLVE: 1e-3).  A solve that does not converge
+   leaves z as it was given (the caller's previous equilibrium). */
+CASADI_SYMBOL_EXPORT int MTD_WARM(casadi_real* z, const casadi_real* p,
+                                  const casadi_real* opt, casadi_real* info,
+                                  casadi_int* iw, casadi_real* w, casadi_real* fac) {
+  casadi_real* z0 = fac + MTD_NZ * MTD_NZ + MTD_NZ;
+  int kept = z0[MTD_NZ] != 0, status; casadi_int i;
+  for (i = 0; i < MTD_NZ; ++i) z0[i] = z[i];
+  status = mtd_newton(z, p, opt, info, iw, w, fac, fac + MTD_NZ * MTD_NZ, &kept,
+                      opt[3] * opt[3], opt[3]);
+  z0[MTD_NZ] = kept;
+  if (status) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
+  return status;
+}
+/* B cases: Z (B, NZ) row-major, P (B, NP); info (B, 5); status (B). */
 CASADI_SYMBOL_EXPORT void MTD_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,
                                     const casadi_real* opt, casadi_real* info,
                                     casadi_int* status, casadi_int* iw, casadi_real* w) {
   casadi_int b;
   for (b = 0; b < B; ++b)
-    status[b] = MTD_SOLVE(Z + b * MTD_NZ, P + b * MTD_NP, opt, info + 4 * b, iw, w);
+    status[b] = MTD_SOLVE(Z + b * MTD_NZ, P + b * MTD_NP, opt, info + 5 * b, iw, w);
+}
+/* B cases, each from its row of Z and the factor the case before it kept (fac as in
+   MTD_WARM, carried along: cases ordered so that neighbours are alike need few steps). */
+CASADI_SYMBOL_EXPORT void MTD_WARM_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,
+                                         const casadi_real* opt, casadi_real* info,
+                                         casadi_int* status, casadi_int* iw, casadi_real* w,
+                                         casadi_real* fac) {
+  casadi_int b;
+  for (b = 0; b < B; ++b)
+    status[b] = MTD_WARM(Z + b * MTD_NZ, P + b * MTD_NP, opt, info + 5 * b, iw, w, fac);
 }
 """
 
@@ -267,7 +323,9 @@ def driver_source(system, res_fn, *, residual=0, jacobian=2) -> str:
             f"#define MTD_SZ_RES {max(system.sz_res(), res_fn.sz_res())}\n"
             f"#define MTD_IF {residual}\n#define MTD_IJ {jacobian}\n"
             f"#define MTD_SYS {name}\n#define MTD_RES {res_fn.name()}\n"
-            f"#define MTD_SOLVE {name}_solve\n#define MTD_BATCH {name}_solve_batch\n")
+            f"#define MTD_SOLVE {name}_solve\n#define MTD_BATCH {name}_solve_batch\n"
+            f"#define MTD_WARM {name}_solve_warm\n"
+            f"#define MTD_WARM_BATCH {name}_solve_warm_batch\n")
     arrays = (_c_array("mtd_f_row", rF) + _c_array("mtd_j_row", rJ) +
               _c_array("mtd_j_col", cJ))
     return head + arrays + DRIVER
@@ -317,14 +375,17 @@ class NativeNewton:
         self._z = np.zeros(nz)
         self._p = np.zeros(np_)
         self._opt = np.zeros(3)
-        self._info = np.zeros(4)
+        self._info = np.zeros(5)
         solve = getattr(lib, f"{name}_solve")
         solve.restype = ctypes.c_int
         solve.argtypes = [ctypes.c_void_p] * 6
         batch = getattr(lib, f"{name}_solve_batch")
         batch.restype = None
         batch.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
-        self._solve, self._batch = solve, batch
+        warm_batch = getattr(lib, f"{name}_solve_warm_batch")
+        warm_batch.restype = None
+        warm_batch.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
+        self._solve, self._batch, self._warm_batch = solve, batch, warm_batch
         self._ptr = [a.ctypes.data for a in (self._z, self._p, self._opt, self._info,
                                              self._iw, self._w)]
         self._opt_key = None
@@ -365,7 +426,7 @@ class NativeNewton:
         if Z.shape != (B, self.nz) or P.shape != (B, self.np):
             raise ValueError(f"solve_batch needs Z ({B}, {self.nz}) and P ({B}, {self.np}), "
                              f"got {Z.shape} and {P.shape}")
-        info = np.zeros((B, 4))
+        info = np.zeros((B, 5))
         status = np.zeros(B, dtype=np.int64)
         ranges = split(B, thread_count(threads, B)) if B else []
         twins = self._twins(len(ranges))
@@ -376,8 +437,41 @@ class NativeNewton:
             t._batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data, t._ptr[2],
                      info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4], t._ptr[5])
         run_parts(work, ranges, step=BATCH_STEP)
-        self.last_evaluations = info[:, 2:].astype(int)     # (B, 2): full, residual
+        self.last_evaluations = info[:, 2:4].astype(int)    # (B, 2): full, residual
         return status, info[:, 0].astype(int), info[:, 1], Z
+
+    def solve_warm_batch(self, Z, P, tol, max_iter, max_step, threads=1, refine=1e-3):
+        """As :meth:`solve_batch`, but each thread carries one factorisation from case to
+        case (``MTD_WARM_BATCH``): a case starts with chord steps on the factor of the case
+        before it, so rows ordered along a path of alike cases need residual evaluations
+        only.  ``refine``: how far below ``tol`` the chord steps go.  A case that fails
+        keeps its row of ``Z``."""
+        from .parallel import run_parts, split, thread_count
+        Z = np.array(Z, dtype=float, order="C")
+        P = np.ascontiguousarray(P, dtype=float)
+        B = len(Z)
+        if Z.shape != (B, self.nz) or P.shape != (B, self.np):
+            raise ValueError(f"solve_warm_batch needs Z ({B}, {self.nz}) and P ({B}, "
+                             f"{self.np}), got {Z.shape} and {P.shape}")
+        info = np.zeros((B, 5))
+        status = np.zeros(B, dtype=np.int64)
+        ranges = split(B, thread_count(threads, B)) if B else []
+        twins = self._twins(len(ranges))
+        opt = np.array([tol, max_iter, max_step, refine], dtype=float)
+        factors = np.zeros((max(len(ranges), 1), factor_size(self.nz)))
+
+        def work(k, a, b):
+            t = twins[k]
+            t._warm_batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data, opt.ctypes.data,
+                          info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4],
+                          t._ptr[5], factors[k].ctypes.data)
+        run_parts(work, ranges, step=BATCH_STEP)
+        self.last_evaluations = info[:, 2:4].astype(int)
+        return status, info[:, 0].astype(int), info[:, 1], Z
+
+    def warm(self, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3) -> "WarmNewton":
+        """A :class:`WarmNewton` on this library: buffers of its own, a kept factor."""
+        return WarmNewton(self, tol=tol, max_iter=max_iter, max_step=max_step, refine=refine)
 
     def _twins(self, k):
         """This evaluator and k − 1 twins (kept: one per part of a threaded batch)."""
@@ -385,3 +479,51 @@ class NativeNewton:
         while len(twins) < k:
             twins.append(self.private())
         return twins
+
+
+def factor_size(nz: int) -> int:
+    """Length of a kept factor buffer of ``MTD_WARM`` for ``nz`` unknowns: the factor, its
+    pivots' reciprocals, the start and a flag."""
+    return nz * nz + 2 * nz + 1
+
+
+class WarmNewton:
+    """The native Newton of one library with preallocated buffers and a factorisation kept
+    from one solve to the next (``MTD_WARM``): the hot path of a loop of alike solves.
+
+    The caller writes the parameters into :attr:`p` (and, to start elsewhere, the start
+    into :attr:`z`), calls :meth:`solve` and reads :attr:`z` and :attr:`info` (iterations,
+    residual max-norm, full and residual evaluations, z·z).  A solve that does not converge
+    leaves :attr:`z` at its start.  Not thread-safe: one per thread.
+    """
+
+    __slots__ = ("z", "p", "opt", "info", "factor", "status", "_fn", "_args", "_iw", "_w",
+                 "_lib")
+
+    def __init__(self, newton, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3):
+        import ctypes
+        twin = newton.private()             # work arrays of its own
+        self._lib = twin._lib
+        self._iw, self._w = twin._iw, twin._w
+        self.z = np.zeros(newton.nz)
+        self.p = np.zeros(newton.np)
+        self.opt = np.array([tol, max_iter, max_step, refine], dtype=float)
+        self.info = np.zeros(5)
+        self.factor = np.zeros(factor_size(newton.nz))
+        self.status = -1
+        fn = getattr(self._lib, f"{newton.name}_solve_warm")
+        fn.restype = ctypes.c_int
+        fn.argtypes = None                   # pointers passed as prepared c_void_p
+        self._fn = fn
+        self._args = tuple(ctypes.c_void_p(a.ctypes.data) for a in
+                           (self.z, self.p, self.opt, self.info, self._iw, self._w,
+                            self.factor))
+
+    def solve(self) -> int:
+        """Newton from :attr:`z` for :attr:`p`; the status (0: converged)."""
+        self.status = status = self._fn(*self._args)
+        return status
+
+    def forget(self) -> None:
+        """Drop the kept factor: the next solve starts with a full evaluation."""
+        self.factor[-1] = 0.0

@@ -7,6 +7,7 @@ from .loads import (  # noqa: F401
 )
 from .batch import ShapeBatch, solve_shapes  # noqa: F401
 from .reach import Workspace, workspace  # noqa: F401
+from .hotpath import EquilibriumData, EquilibriumModel  # noqa: F401
 from .solver import (  # noqa: F401
     Shape,
     Contact,
@@ -29,4 +30,6 @@ __all__ = [
     'solve_shapes',
     'Workspace',
     'workspace',
+    'EquilibriumModel',
+    'EquilibriumData',
 ]

@@ -50,7 +50,7 @@ from .planar import planar_axis
 from .shape import Contact, SelfContact, Shape
 
 __all__ = ["Shape", "Contact", "SelfContact", "solve_shape", "planar_axis", "Problem",
-           "BANDED_FROM"]
+           "BANDED_FROM", "problem_for", "may_cross"]
 
 #: Unknowns (joints × coordinates per joint) from which ``linear_solver="auto"`` takes the
 #: banded factorisation where it applies: (with moments, without).  Measured warm on casadi's
@@ -295,9 +295,32 @@ def solve_shape(robot, loads=None, *, options=None, q0=None, **keywords) -> Shap
         if fast is not None:          # a repeated call differing in tension values only
             prob, opts, p, u, tensions = fast
             return _solve(robot, prob, opts, p, u, tensions, {}, [], [], {}, q0)
-    from ..physics import build_model
     loads, opts = _split_keywords(loads, options, keywords)
     rl = loads.resolve(robot)
+    tensions, pulls, g, tipf, fl, ml, mu, use_contact = rl
+    prob, p, u = _prepare(robot, rl, opts)
+    if loads.is_tensions_only() and _PLAN_KEYWORDS.issuperset(keywords):
+        _remember(robot, _ROBOTS.of(robot), keywords, prob, opts, u, tensions)
+    return _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0)
+
+
+def problem_for(robot, loads=None, options=None):
+    """(problem, packed parameters, planar axis or None) of ``robot`` under ``loads`` with
+    ``options``: the per-structure record :func:`solve_shape` solves with (kept per robot),
+    for a caller that solves the same structure many times itself
+    (:class:`~modten_design.statics.hotpath.EquilibriumModel`)."""
+    if loads is None:
+        loads = Loads()
+    if options is None:
+        options = _DEFAULT_OPTIONS
+    if not isinstance(loads, Loads) or not isinstance(options, SolverOptions):
+        raise ParameterError("problem_for needs a Loads and a SolverOptions")
+    return _prepare(robot, loads.resolve(robot), options)
+
+
+def _prepare(robot, rl, opts):
+    """(problem, p, planar axis) for resolved loads ``rl`` and options ``opts``."""
+    from ..physics import build_model
     tensions, pulls, g, tipf, fl, ml, mu, use_contact = rl
     u = None
     if opts.planar is not False:
@@ -342,9 +365,7 @@ def solve_shape(robot, loads=None, *, options=None, q0=None, **keywords) -> Shap
                      forces=fl, moments=ml, planar_axis=u, torsion_stiffness=kt, friction=mu)
     if prob is None:
         prob = problems[pkey] = Problem(robot, model, mask, use_contact, banded, p)
-    if loads.is_tensions_only() and _PLAN_KEYWORDS.issuperset(keywords):
-        _remember(robot, data, keywords, prob, opts, u, tensions)
-    return _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0)
+    return prob, p, u
 
 
 #: keywords of the calls :func:`_fast` serves: tensions and solver settings
@@ -442,7 +463,7 @@ def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
     nn = prob.native(sys_call) if prob.native_ok else None
     if nn is not None:                  # the whole Newton in C (any failure: the loop below)
         status, its, res, z = nn.solve(z0, p, tol, max_iter, max_step)
-        if status == 0 and not _may_cross(prob, z):
+        if status == 0 and not may_cross(prob, z):
             return Shape(robot, prob, z, p, res, its, _NO_ACTIVE, fwd_call, None,
                          Final(again=(sys_call, z, p)))
     system = prob.system(sys_call)
@@ -495,7 +516,7 @@ def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
             f"solve_shape found no equilibrium for robot {robot.name!r} after {total_its} "
             f"Newton iterations{hint}", residual=res)
     out = None
-    if _may_cross(prob, z[:nq]):
+    if may_cross(prob, z[:nq]):
         taut = [nm for j, nm in enumerate(names) if not mask[j] and tensions.get(nm, 0.0) > 0]
         for k, j in enumerate(prob.disp_index):
             if active[k] and z[nq + k] > 1e-9:
@@ -512,7 +533,7 @@ def _solve(robot, prob, opts, p, u, tensions, pulls, fl, ml, mu, q0) -> Shape:
                  system.final(ev, z, p))
 
 
-def _may_cross(prob, q) -> bool:
+def may_cross(prob, q) -> bool:
     """False when no loaded tendon can have turned against its side (:func:`_crossed_spans`
     need not look): every joint's rotation angle |ω| is below ``prob.turn_safe``.
 
