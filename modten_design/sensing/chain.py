@@ -1,0 +1,160 @@
+"""The whole robot: joint estimates chained to a shape, and every coil's field at every sensor.
+
+Frames come from the physics model's forward kinematics (``Model.forward`` of
+:mod:`modten_design.physics`, mapped over many poses), never re-derived here.  Joint j
+(1-based) is sensed by coil j, in the segment below it (the base for joint 1), and the
+magnetometer of segment j.  Coil j's centre is ``coil_below_joint`` below pivot j on the
+lower segment's axis; the magnetometer sits ``sensor_point`` from pivot j in segment j.
+With several coils on, sensor j also sees coil j + 1 in its own segment (a fixed field) and
+the farther coils (which depend on the shape).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from .field import coil_field_at
+from .hardware import SensingSpec
+from .joint import NOMINAL, coil_axis, coordinates_of, sensor_pose
+
+__all__ = ["Kinematics", "RobotShape", "chain_shape", "robot_fields"]
+
+
+class Kinematics:
+    """Batched forward kinematics of a robot, from the physics model.
+
+    Parameters
+    ----------
+    robot : modten_design.robot.Robot
+    """
+
+    def __init__(self, robot):
+        from ..physics import build_model   # the one kinematic model (casadi)
+        self.robot = robot
+        self.n = int(robot.n_modules)
+        model = build_model(robot, with_obstacles=False)
+        # stiffness only enters the energy, not the kinematics
+        self._p = np.asarray(model.params(robot, stiffness=np.ones(self.n)), float).ravel()
+        self._forward = model.forward
+        self._maps = {}
+
+    def frames(self, q):
+        """Rotations (m, n, 3, 3) of the segments (base ← segment), pivots (m, n, 3) and
+        tips (m, 3), m, for tilt coordinates ``q`` (m, n, 2)."""
+        q = np.asarray(q, float)
+        if q.ndim != 3 or q.shape[1:] != (self.n, 2):
+            raise ParameterError(f"q must have shape (poses, {self.n}, 2), got {q.shape}")
+        m = q.shape[0]
+        fn = self._maps.get(m)
+        if fn is None:
+            fn = self._maps[m] = self._forward.map(m) if m > 1 else self._forward
+        out = fn(q.reshape(m, -1).T, np.tile(self._p[:, None], (1, m)))
+        piv = np.asarray(out[0], float).reshape(3, m, self.n).transpose(1, 2, 0)
+        rot = np.asarray(out[1], float).reshape(3, m, self.n, 3).transpose(1, 2, 0, 3)
+        tip = np.asarray(out[5], float).reshape(3, m).T
+        return rot, piv, tip
+
+
+def _lower(rot):
+    """Rotations of each joint's lower segment (the base's identity for joint 1)."""
+    eye = np.broadcast_to(np.eye(3), rot.shape[:1] + (1, 3, 3))
+    return np.concatenate([eye, rot[:, :-1]], axis=1)
+
+
+def robot_fields(kin: Kinematics, spec: SensingSpec, units, q, on) -> np.ndarray:
+    """Debiased readings of every sensor with the coils ``on`` (the sum of their fields).
+
+    Parameters
+    ----------
+    kin : Kinematics
+    spec : SensingSpec
+    units : sequence of UnitCalibration, length n
+        Joint j's unit pair: coil j's gain and tilt, board j's mount and soft iron.
+    q : ndarray, shape (m, n, 2)
+        Tilt coordinates of every joint, rad.
+    on : array_like of bool, shape (n,) or (m, n)
+        Which coils are on.
+
+    Returns
+    -------
+    ndarray, shape (m, n, 3)
+        T, each sensor's axes.
+    """
+    rot, piv, _ = kin.frames(q)
+    m, n = rot.shape[:2]
+    on = np.broadcast_to(np.asarray(on, bool), (m, n))
+    low = _lower(rot)
+    units = list(units) if units is not None else [NOMINAL] * n
+    axes = np.stack([coil_axis(u) for u in units])                     # (n, 3) lower frame
+    gains = np.array([u.gain for u in units])
+    centres = piv - spec.coil_below_joint * low[..., :, 2]              # (m, n, 3)
+    caxis = np.einsum("mnij,nj->mni", low, axes)
+    out = np.zeros((m, n, 3))
+    for j in range(n):                                                  # sensor j
+        p_local, read = sensor_pose(spec, units[j], np.eye(3))
+        x = piv[:, j] + np.einsum("mij,j->mi", rot[:, j], spec.sensor_point)
+        B = coil_field_at(spec.coil, centres, caxis, x[:, None, :],
+                          gain=np.broadcast_to(gains, (m, n)) * on)     # (m, n, 3) base
+        b = B.sum(axis=1)
+        out[:, j] = np.einsum("ij,mkj,mk->mi", read, rot[:, j], b)
+    return out
+
+
+@dataclass(frozen=True)
+class RobotShape:
+    """Shapes chained from joint estimates (SI).
+
+    Attributes
+    ----------
+    theta, lam : ndarray, shape (m, n)
+        rad.
+    pivots : ndarray, shape (m, n, 3)
+        m, base frame.
+    tip : ndarray, shape (m, 3)
+        m.
+    sigma : ndarray, shape (m, n + 1)
+        1-σ position uncertainty of each pivot and of the tip (RMS over the 3 axes × √3), m,
+        from the joint covariances; NaN without them.
+    """
+
+    theta: np.ndarray
+    lam: np.ndarray
+    pivots: np.ndarray
+    tip: np.ndarray
+    sigma: np.ndarray
+
+    def __repr__(self):
+        s = np.nanmedian(self.sigma[:, -1]) * 1e3 if np.isfinite(self.sigma).any() else np.nan
+        return (f"RobotShape({self.tip.shape[0]} poses of {self.theta.shape[1]} joints, "
+                f"median tip σ {s:.1f} mm)")
+
+
+def chain_shape(kin: Kinematics, theta, lam, cov=None) -> RobotShape:
+    """Chain per-joint (θ, λ) (m, n) through the robot's kinematics.
+
+    ``cov`` (m, n, 2, 2): covariance of each joint's tilt coordinates, rad²; it is propagated
+    to the pivots and the tip by the kinematics' Jacobian (finite differences).
+    """
+    theta = np.atleast_2d(np.asarray(theta, float))
+    lam = np.atleast_2d(np.asarray(lam, float))
+    q = coordinates_of(theta, lam)
+    _, piv, tip = kin.frames(q)
+    m, n = theta.shape
+    sigma = np.full((m, n + 1), np.nan)
+    if cov is not None:
+        cov = np.asarray(cov, float)
+        h = 1e-6
+        pts0 = np.concatenate([piv, tip[:, None]], axis=1)               # (m, n+1, 3)
+        var = np.zeros((m, n + 1))
+        for j in range(n):
+            J = np.zeros((m, n + 1, 3, 2))
+            for a in range(2):
+                dq = q.copy()
+                dq[:, j, a] += h
+                _, p2, t2 = kin.frames(dq)
+                J[..., a] = (np.concatenate([p2, t2[:, None]], axis=1) - pts0) / h
+            var += np.einsum("mpia,mab,mpib->mp", J, cov[:, j], J)
+        sigma = np.sqrt(var)
+    return RobotShape(theta, lam, piv, tip, sigma)
