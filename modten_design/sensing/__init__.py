@@ -10,8 +10,6 @@ estimators), ``model`` (the fitted model file), ``chain`` (the whole robot), ``s
 µT, mm and degrees only in files.  magpylib (the ``sensing`` extra) is needed only for
 :func:`magpylib_field`.
 """
-from __future__ import annotations
-
 from .hardware import (  # noqa: F401
     CoilSpec, SensingSpec, SENSING_KEYS, sensing_from_dict, load_sensing, DEFAULT_SENSOR_AXES)
 from .field import cel, solenoid_field, coil_field, coil_field_at, magpylib_field  # noqa: F401
