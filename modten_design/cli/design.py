@@ -14,6 +14,7 @@ from ._common import (RawDefaultsFormatter, atomic_write, check_writable, count_
 EXAMPLE = """example:
   modten design examples/reach_switch.toml -o out/reach
   modten design examples/grasp_sphere.toml --json --monte-carlo 50
+  modten design examples/reach_switch.toml --robust yield --monte-carlo 200 -o out/robust
 """
 
 
@@ -39,6 +40,13 @@ def register(sub):
     p.add_argument("--monte-carlo", type=count_arg(MAX_SAMPLES), default=None, metavar="N",
                    help="forward-solved Monte Carlo samples of the print tolerance "
                         "(default: the task's)")
+    p.add_argument("--robust", choices=("yield", "quantile", "expected", "worst"),
+                   default=None, help="robust design under the print tolerance (default: "
+                   "the task's; 'yield' maximises the share of prints meeting every target, "
+                   "'quantile' minimises the 90 %% quantile of the largest error/tolerance)")
+    p.add_argument("--target-yield", type=float, default=None, metavar="P",
+                   help="asked yield in percent: below it the design is NOT MET and the "
+                        "report gives the levers that would reach it")
     p.add_argument("--no-stl", action="store_true", help="do not write the joint set")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
@@ -47,14 +55,29 @@ def register(sub):
 def run(args):
     from ..design import design_task, load_task
 
+    from ..errors import ParameterError
+
     task = load_task(args.task)
+    over = {}
+    if args.monte_carlo is not None:
+        over["monte_carlo"] = args.monte_carlo
+    if args.robust is not None:
+        over["robust"] = args.robust
+    if args.target_yield is not None:
+        if not 0 < args.target_yield < 100:
+            raise ParameterError(f"--target-yield must be a percentage between 0 and 100, "
+                                 f"got {args.target_yield:g}")
+        over["target_yield"] = args.target_yield / 100
+    samples = over.get("monte_carlo", task.options.get("monte_carlo", 0))
     out = Path(args.outdir) if args.outdir else None
     files = []
+    yield_png = None
     if out is not None:
         files = [out / f"{task.name}_robot.toml"] + [out / f"{task.name}_{c.name}.png"
                                                      for c in task.cases] + \
             [out / f"{task.name}_design.json"]
-        for f in files + [out / "manifest.json"]:
+        yield_png = out / f"{task.name}_yield.png" if samples else None
+        for f in files + [out / "manifest.json"] + ([yield_png] if yield_png else []):
             check_writable(f, args.force)
     t0 = time.perf_counter()
 
@@ -62,9 +85,6 @@ def run(args):
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    over = {}
-    if args.monte_carlo is not None:
-        over["monte_carlo"] = args.monte_carlo
     design = design_task(task, progress=progress, **over)
     written = []
     if out is not None:
@@ -88,6 +108,11 @@ def run(args):
                 continue
             save_figure(plot_design_case(design, i, case=c), files[1 + i], force=args.force)
             written.append(str(files[1 + i]))
+        yr = design.yield_report
+        if yield_png is not None and yr is not None and yr.errors is not None:
+            from ..plotting.design import plot_yield
+            save_figure(plot_yield(yr)[0], yield_png, force=args.force)
+            written.append(str(yield_png))
         if not args.no_stl:
             try:
                 from ..cad import write_joint_set
@@ -159,8 +184,14 @@ def run(args):
                 print("  tensions: " + "; ".join(
                     f"{c}: " + ", ".join(f"{k} {v:.3f} N" for k, v in t.items())
                     for c, t in co.free_tensions.items()))
+    if design.stats.stages:
+        print("stages:")
+        for line in design.stats.stages:
+            print(f"  {line}")
     if design.tolerance is not None:
         print(design.tolerance.table())
+    if design.yield_report is not None:
+        print(design.yield_report.table())
     robot_file = files[0] if out is not None else "DESIGNED_ROBOT.toml"
     print(f"after printing (or calibrating) the robot, re-tune its tensions to this task: "
           f"modten tensions {args.task} --robot {robot_file}")

@@ -54,12 +54,17 @@ from .lengths import search_lengths
 from .options import DesignOptions
 from .results import ContinuousOptimum, Design, DesignStats, merge_types
 from .robust import SearchObjective, refine_worst_case, scenarios_for
-from .stages import DesignProblem, groups_from, solve_continuous
+from .robust_yield import ROBUST_SAMPLED, measure_of_errors, robust_search
+from .sensitivity import SensitivityModel
+from .stages import Candidate, DesignProblem, groups_from, solve_continuous
 from .tolerance import tolerance_report
+from .yields import print_offsets, yield_report
 
 __all__ = ["design_necks"]
 
 _DEFAULTS = DesignOptions()
+#: Forward-solved prints of the robust stage's sampled check when monte_carlo is 0.
+ROBUST_CHECK_SAMPLES = 64
 
 
 def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_types=None,
@@ -68,7 +73,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  tension_limit=math.inf, print_tolerance=PRINT_TOLERANCE, monte_carlo=0,
                  robust=None, robust_samples=4, discrete="auto", init=None, seed=0,
                  max_iter=500, tolerance_report=True, segment_lengths=None,
-                 max_length_designs=24, progress=None,
+                 max_length_designs=24, robust_quantile=0.9, target_yield=None,
+                 progress=None,
                  options: DesignOptions | None = None) -> Design:
     """Choose neck diameters so that ``robot`` meets the targets of every load case.
 
@@ -99,9 +105,18 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
     print_tolerance : m
         ±δ on every neck for the tolerance report and the robust option (0.1 mm).
     monte_carlo : int
-        Forward-solved Monte Carlo samples in the tolerance report (0: linearised only).
-    robust : None, "expected" or "worst"
-        Minimise the expected or the worst-case objective under independent neck errors in
+        Forward-solved prints (uniform neck errors in ±``print_tolerance``, seeded) in the
+        tolerance and yield reports (0: first-order model only); ``Design.yield_report``.
+    robust : None, "yield", "quantile", "expected" or "worst"
+        "yield" or "quantile" (recommended): after the nominal design (continuous or
+        catalog), a search near it for necks and free tensions that minimise the share of
+        prints missing a target, or the ``robust_quantile`` quantile of the largest
+        error/tolerance, on the exact first-order model over common random prints; then a
+        sampled check (the same forward-solved prints for both) keeps the robust design only
+        when it is no worse than the nominal one on that measure and on every target's
+        95th percentile, else returns the nominal one and says so in ``stats.stages``
+        (:mod:`.robust_yield`).  "expected" / "worst" minimise the expected or the
+        worst-case objective or the worst-case objective under independent neck errors in
         ±δ (``print_tolerance``) instead of the nominal one; every scenario is a copy of every
         load case in the NLP (its equilibrium, bend/tension limits and keep-outs included).
         "expected": the nominal necks (weight 2/3) and a balanced set of corners of the box
@@ -144,6 +159,13 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         covers the necks only (the lengths are rigid parts).
     max_length_designs : int
         Budget of neck designs for the segment-length search.
+    robust_quantile : float
+        The quantile ``robust="quantile"`` minimises (0.9).
+    target_yield : float, optional
+        The asked yield (share of prints meeting every target, 0–1): when the design's
+        yield is below it, ``success`` is False and ``message`` gives the best yield found,
+        the tolerances reached at 90 % yield and the levers that would reach it.  Without
+        it the yield is reported against 90 % but does not decide ``success``.
     progress : callable(str), optional
         Called with progress messages.
     options : DesignOptions, optional
@@ -164,7 +186,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  print_tolerance=print_tolerance, monte_carlo=monte_carlo, robust=robust,
                  robust_samples=robust_samples, discrete=discrete, init=init, seed=seed,
                  max_iter=max_iter, tolerance_report=tolerance_report,
-                 segment_lengths=segment_lengths, max_length_designs=max_length_designs)
+                 segment_lengths=segment_lengths, max_length_designs=max_length_designs,
+                 robust_quantile=robust_quantile, target_yield=target_yield)
     opts = options or _DEFAULTS
     opts = opts.with_(**{k: v for k, v in given.items()
                          if not _is_default(v, getattr(_DEFAULTS, k))})
@@ -255,25 +278,29 @@ class _Phase:
     robust: object = None
 
 
-def _continuous_phase(problem, d0g, free0) -> _Phase:
+def _continuous_phase(problem, d0g, free0, source="the initial necks") -> _Phase:
     o, n = problem.options, problem.robot.n_modules
     rng = np.random.default_rng(o.seed)
     scen, weights = scenarios_for(n, o.robust, o.robust_samples, rng, o.print_tolerance / MM)
     problem.say(f"building the NLP: {len(problem.prepared)} case(s), {len(problem.groups)} "
                 f"neck group(s), {len(scen)} scenario(s)")
     nlp = problem.build_nlp(scen, o.robust, d0g, weights)
-    cand = solve_continuous(problem, nlp, d0g, free0)
+    cand = solve_continuous(problem, nlp, d0g, free0, source)
     info = None
     if o.robust == "worst" and cand.converged:
         cand, nlp, info = refine_worst_case(problem, cand, nlp, scen, d0g, rng)
     return _Phase(cand, nlp, scen, weights, info)
 
 
+def _start_words(src, d0g) -> str:
+    return f"the {src} ({', '.join(f'{v / MM:.2f}' for v in d0g)} mm)"
+
+
 def _design(problem, d0g, init_src, free0, t_start) -> Design:
     """The neck pipeline for fixed segment lengths: continuous → robust → types or catalog →
     forward check."""
     o = problem.options
-    phase = _continuous_phase(problem, d0g, free0)
+    phase = _continuous_phase(problem, d0g, free0, _start_words(init_src, d0g))
     method = "continuous"
     cand = phase.candidate
     if o.max_types is not None and o.catalog is None and \
@@ -287,14 +314,17 @@ def _design(problem, d0g, init_src, free0, t_start) -> Design:
                 for c in range(int(o.max_types)) if np.any(labels == c)]
         problem = problem.with_groups(tied)
         d0 = np.clip(cand.necks, problem.lo, problem.hi)
-        phase = _continuous_phase(problem, np.array([np.mean(d0[list(g)]) for g in tied]),
-                                  FreeLoads.midpoints(problem.prepared))
+        d0t = np.array([np.mean(d0[list(g)]) for g in tied])
+        phase = _continuous_phase(problem, d0t, cand.free,
+                                  _start_words("clustered continuous necks", d0t))
         method, init_src = f"continuous, {o.max_types} types by clustering", "given"
     cont = cand = phase.candidate
     continuous_objective = cand.evaluation.objective
     choice = comparison = continuous = None
+    stages = [_continuous_words(problem, cand, o.catalog is not None)]
     if o.catalog is not None:
-        search = SearchObjective(problem, phase.nlp.G, phase.scenarios, o.robust,
+        search = SearchObjective(problem, phase.nlp.G, phase.scenarios,
+                                 o.robust if o.robust not in ROBUST_SAMPLED else None,
                                  phase.weights)
         cand, method, comparison, choice = round_to_catalog(problem, cand, phase.nlp, search)
         ev = cont.evaluation
@@ -303,15 +333,129 @@ def _design(problem, d0g, init_src, free0, t_start) -> Design:
             max((c.max_error for c in ev.cases), default=0.0),
             max((c.max_direction_error for c in ev.cases), default=0.0),
             cont.free.tension_dict(problem.prepared))
+        stages.append(f"catalog stage ({method}, from the continuous optimum): "
+                      f"{_met_words(cand.evaluation)}")
+    robust_cand = info = None
+    if o.robust in ROBUST_SAMPLED and cand.converged:
+        robust_cand, info = _robust_stage(problem, cand, phase.nlp.G)
     return _finish(problem, cand, t_start, method=method, init=init_src, choice=choice,
                    comparison=comparison, continuous=continuous,
-                   continuous_objective=continuous_objective, robust=phase.robust)
+                   continuous_objective=continuous_objective, robust=phase.robust,
+                   stages=stages, robust_cand=robust_cand, robust_info=info)
+
+
+def _met_words(ev) -> str:
+    if ev.success:
+        return f"meets every target (objective {ev.objective:.4g})"
+    return f"does not meet the targets (objective {ev.objective:.4g}): {ev.message}"
+
+
+def _continuous_words(problem, cand, catalog) -> str:
+    att = problem.notes.get("attempts", [])
+    s = "continuous stage: " + "; then ".join(a.describe() for a in att)
+    if not cand.evaluation.success:
+        s += ("; no start gave a continuous design that meets every target: the best one "
+              f"(objective {cand.evaluation.objective:.4g}) was used"
+              + (" as the start of the catalog search" if catalog else ""))
+    return s
+
+
+def _flat(free) -> np.ndarray:
+    return np.concatenate([np.asarray(t, float) for t in free.tensions]) if free.tensions \
+        else np.zeros(0)
+
+
+def _split(problem, T, pulls_mm) -> FreeLoads:
+    out, k = [], 0
+    for pc in problem.prepared:
+        out.append(np.asarray(T[k:k + len(pc.free)], float))
+        k += len(pc.free)
+    return FreeLoads(out, pulls_mm)
+
+
+def _sensitivity_model(problem):
+    if "sensitivity" not in problem.notes:
+        o = problem.options
+        problem.notes["sensitivity"] = SensitivityModel(problem.prepared, problem.law,
+                                                        o.tolerance, o.direction_tolerance)
+    return problem.notes["sensitivity"]
+
+
+def _robust_stage(problem, cand, G):
+    """The sampled robust stage (:mod:`.robust_yield`) from the nominal candidate."""
+    o = problem.options
+    problem.say(f"robust stage ({o.robust}): pattern search on the first-order model")
+    dg, T, info = robust_search(problem, G, cand.necks_g, _flat(cand.free),
+                                _sensitivity_model(problem), kind=o.robust,
+                                q=o.robust_quantile, catalog=o.catalog,
+                                max_types=o.max_types, seed=o.seed, say=problem.say)
+    free = _split(problem, T, cand.free.pulls_mm)
+    return Candidate(G, dg, free, problem.evaluate(G, dg, free)), info
+
+def _yield(problem, cand, samples):
+    """The yield report of a candidate on the design's seeded prints."""
+    o = problem.options
+    pcs = problem.prepared
+    tl = o.tension_limit
+    lo = np.array([pc.case.free_tensions[nm][0] for pc in pcs for nm in pc.free])
+    hi = np.array([min(pc.case.free_tensions[nm][1], tl) for pc in pcs for nm in pc.free])
+    problem.say(f"yield under ±{o.print_tolerance / MM:g} mm: {samples} forward-solved prints"
+                if samples else "yield under print tolerance (first-order model)")
+    return yield_report(problem.check, _sensitivity_model(problem), cand.necks,
+                        cand.free.tension_dict(pcs), cand.evaluation.cases,
+                        delta=o.print_tolerance, samples=samples, seed=o.seed,
+                        target_yield=0.9 if o.target_yield is None else o.target_yield,
+                        free_bounds=(lo, hi), progress=problem.say)
+
+
+def _accept(nominal, robust, o):
+    """Keep the robust design only when the sampled check (the same prints) finds it no
+    worse on the robust measure and on every target's 95th percentile."""
+    tol = nominal.tolerances
+    mn = measure_of_errors(nominal.errors, tol, o.robust, o.robust_quantile)
+    mr = measure_of_errors(robust.errors, tol, o.robust, o.robust_quantile)
+    p95_ok = bool(np.all(robust.p95 / tol <= nominal.p95 / tol + 1e-9))
+    return (mr <= mn + 1e-12 and p95_ok), mn, mr, p95_ok
+
+
+def _robust_words(o, keep, mn, mr, p95_ok, samples, info) -> str:
+    what = ("share of prints missing a target (+10⁻³·p90)" if o.robust == "yield" else
+            f"{100 * o.robust_quantile:g} % quantile of the largest error/tolerance")
+    s = (f"robust stage ({o.robust}): pattern search on the first-order model "
+         f"({info['evaluations']} candidates, {info['steps']} steps); sampled check on "
+         f"{samples} common prints: {what} {mn:.4g} nominal, {mr:.4g} robust")
+    if keep:
+        return s + ": the robust design is kept"
+    why = "worse on the robust measure" if mr > mn + 1e-12 else \
+        "a target's 95th percentile would grow"
+    return s + f": {why}, so the nominal design is returned"
 
 
 def _finish(problem, cand, t_start, *, method, init, choice, comparison, continuous,
-            continuous_objective, robust) -> Design:
-    """The forward check of the final candidate, its tolerance report and the Design."""
+            continuous_objective, robust, stages=(), robust_cand=None,
+            robust_info=None) -> Design:
+    """The forward check of the final candidate, its tolerance and yield reports and the
+    Design; with a sampled robust candidate, the check that picks it or the nominal one."""
     o, pcs = problem.options, problem.prepared
+    stages = list(stages)
+    samples = int(o.monte_carlo)
+    yrep = None
+    if robust_cand is not None and robust_cand.converged:
+        check_n = samples or ROBUST_CHECK_SAMPLES
+        rep_n, rep_r = _yield(problem, cand, check_n), _yield(problem, robust_cand, check_n)
+        keep, mn, mr, p95_ok = _accept(rep_n, rep_r, o)
+        stages.append(_robust_words(o, keep, mn, mr, p95_ok, check_n, robust_info))
+        robust_info = {**robust_info, "check_samples": check_n, "nominal_measure": mn,
+                       "robust_measure": mr, "kept": bool(keep),
+                       "nominal_necks_mm": (cand.necks / MM).tolist(),
+                       "nominal_yield": rep_n.yield_rate, "robust_yield": rep_r.yield_rate}
+        if keep:
+            cand, yrep = robust_cand, rep_r
+            method = f"{method}; robust ({o.robust})"
+            if o.catalog is not None:
+                choice = [int(np.argmin(np.abs(o.catalog - v))) for v in cand.necks]
+        else:
+            yrep = rep_n
     necks = np.clip(cand.necks, problem.lo, problem.hi)
     if o.catalog is not None:
         necks = o.catalog[choice]
@@ -323,6 +467,12 @@ def _finish(problem, cand, t_start, *, method, init, choice, comparison, continu
         problem.say("tolerance report (finite differences of forward solves)")
         rep = tolerance_report(problem.check, necks, free, ev.cases, delta=o.print_tolerance,
                                monte_carlo=o.monte_carlo, seed=o.seed, progress=problem.say)
+        if yrep is None:
+            yrep = _yield(problem, cand, samples)
+    success, message = bool(ev.success), ev.message
+    if o.target_yield is not None and yrep is not None and not yrep.success:
+        success = False
+        message = "; ".join(m for m in (message, yrep.message) if m)
     types, type_choice = merge_types(necks, o.print_tolerance)
     stats = DesignStats(
         iterations=problem.iterations, nlp_solves=problem.nlp_solves,
@@ -333,13 +483,16 @@ def _finish(problem, cand, t_start, *, method, init, choice, comparison, continu
         comparison=comparison,
         robust_rounds=None if robust is None else robust.rounds,
         robust_scenarios=None if robust is None else robust.scenarios,
-        robust_worst_objective=None if robust is None else robust.worst_objective)
+        robust_worst_objective=None if robust is None else robust.worst_objective,
+        attempts=problem.notes.get("attempts"), stages=stages or None,
+        robust_search=robust_info)
     return Design(robot=designed, necks=necks, stiffness=designed.stiffnesses(),
                   catalog_choice=choice, types=types.tolist(), cases=ev.cases,
-                  success=bool(ev.success), message=ev.message, tolerance=rep, stats=stats,
+                  success=success, message=message, tolerance=rep, stats=stats,
                   bend_limit=problem.bend_limit, free_tensions=free, type_choice=type_choice,
                   continuous=continuous, target_tolerance=o.tolerance,
-                  direction_tolerance=o.direction_tolerance, print_tolerance=o.print_tolerance)
+                  direction_tolerance=o.direction_tolerance, print_tolerance=o.print_tolerance,
+                  yield_report=yrep)
 
 
 def _design_lengths(problem, cases, d0g, free0, t_start) -> Design:

@@ -13,7 +13,7 @@ from ..units import MM
 __all__ = ["DesignOptions", "DISCRETE_METHODS", "ROBUST_OPTIONS"]
 
 DISCRETE_METHODS = ("auto", "local", "bonmin", "both")
-ROBUST_OPTIONS = (None, "expected", "worst")
+ROBUST_OPTIONS = (None, "expected", "worst", "yield", "quantile")
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,8 @@ class DesignOptions:
     tolerance_report: bool = True
     segment_lengths: np.ndarray | None = None
     max_length_designs: int = 24
+    robust_quantile: float = 0.9
+    target_yield: float | None = None
 
     @classmethod
     def names(cls) -> tuple:
@@ -103,8 +105,15 @@ class DesignOptions:
                                            self.max_types < 1):
             raise ParameterError(f"max_types must be an integer >= 1, got {self.max_types!r}")
         if self.robust not in ROBUST_OPTIONS:
-            raise ParameterError(f"robust must be None, 'expected' or 'worst', got "
-                                 f"{self.robust!r}")
+            raise ParameterError(f"robust must be None, 'yield', 'quantile', 'expected' or "
+                                 f"'worst', got {self.robust!r}")
+        for name in ("robust_quantile", "target_yield"):
+            v = getattr(self, name)
+            if v is None and name == "target_yield":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
+                raise ParameterError(f"{name} must be a number between 0 and 1 (a share of "
+                                     f"prints), got {v!r}")
         if self.discrete not in DISCRETE_METHODS:
             raise ParameterError(f"discrete must be 'auto', 'local', 'bonmin' or 'both', got "
                                  f"{self.discrete!r}")

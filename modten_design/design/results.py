@@ -84,10 +84,13 @@ class DesignStats(_Mapping):
 
     iterations: IPOPT iterations of every NLP solve; nlp_solves; statics_solves: forward
     solves (checks, sensitivities, searches, tolerance report); time_s; method; init: where the
-    initial necks came from; ipopt_status and nlp_objective of the first continuous solve;
-    continuous_objective and objective: forward-solved objectives of the continuous optimum and
-    of the final design; comparison: per catalog method; robust_*: the cutting planes of
-    ``robust="worst"``; lengths: the segment-length search.
+    initial necks came from; ipopt_status and nlp_objective of the continuous solve kept;
+    attempts: every continuous IPOPT solve (its start, status and forward check,
+    :class:`~.starts.Attempt`); stages: what each stage did and what was used when it failed,
+    in plain words; continuous_objective and objective: forward-solved objectives of the
+    continuous optimum and of the final design; comparison: per catalog method; robust_*:
+    the cutting planes of ``robust="worst"``; robust_search: the sampled robust stage
+    (:mod:`.robust_yield`); lengths: the segment-length search.
     """
 
     iterations: int = 0
@@ -105,6 +108,9 @@ class DesignStats(_Mapping):
     robust_scenarios: int | None = None
     robust_worst_objective: float | None = None
     lengths: LengthSearch | None = None
+    attempts: list | None = None
+    stages: list | None = None
+    robust_search: dict | None = None
 
     def __repr__(self):
         obj = "" if self.objective is None else f", objective {self.objective:.4g}"
@@ -214,6 +220,10 @@ class Design:
         With a catalog: the continuous optimum it was rounded from.
     target_tolerance, direction_tolerance, print_tolerance : float
         The scales of the objective (m, rad) and the neck print tolerance (m).
+    yield_report : YieldReport or None
+        The share of prints meeting every target under the print tolerance, its confidence
+        interval, the tolerance at 90 % yield per target, the driving necks, the yield after
+        re-tuning the free tensions and the levers (:mod:`.yields`).
     """
 
     robot: object
@@ -234,6 +244,7 @@ class Design:
     target_tolerance: float = DEFAULT_TOLERANCE
     direction_tolerance: float = DEFAULT_DIRECTION_TOLERANCE
     print_tolerance: float = PRINT_TOLERANCE
+    yield_report: object = None
 
     @property
     def reason(self) -> str:
@@ -337,6 +348,7 @@ class Design:
             "pulls_mm": {c: {k: v / MM for k, v in d.items()} for c, d in self.pulls.items()},
             "cases": [c.to_dict() for c in self.cases],
             "tolerance": None if self.tolerance is None else self.tolerance.to_dict(),
+            "yield": None if self.yield_report is None else self.yield_report.to_dict(),
             "objective": {"value": self.stats.objective,
                           "tolerance_mm": self.target_tolerance / MM,
                           "direction_tolerance_deg": self.direction_tolerance / DEG,

@@ -25,7 +25,7 @@ def scenarios_for(n, robust, samples, rng, delta_mm):
     under independent uniform ±δ (E δ_i² = δ²/3; Σ s = 0, Σ s sᵀ = m I).
     """
     scen, weights = [np.zeros(n)], None
-    if robust:
+    if robust in ("expected", "worst"):
         corners = orthogonal_corners(n, int(samples), rng)
         scen += list(corners * delta_mm)
         if robust == "expected":

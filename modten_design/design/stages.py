@@ -17,6 +17,7 @@ from ..inverse.evaluate import Evaluation, ForwardCheck
 from ..inverse.nlp import EquilibriumNLP, NeckVariables, NLPLimits, NLPObjective, NLPSolution
 from ..units import MM
 from .options import DesignOptions
+from .starts import Attempt, neck_starts, screen_tensions
 
 __all__ = ["DesignProblem", "Candidate", "solve_continuous", "groups_from"]
 
@@ -155,23 +156,62 @@ class DesignProblem:
         return Candidate(nlp.G, necks_g, free, self.evaluate(nlp.G, necks_g, free), solution)
 
 
-def solve_continuous(problem: DesignProblem, nlp, d0g, free0: FreeLoads) -> Candidate:
-    """The continuous NLP from ``d0g``; if IPOPT fails, two more starts (a quarter and
-    three quarters into the neck range), keeping the best forward-checked design."""
+def _attempt(cand, sol, start) -> Attempt:
+    ev = cand.evaluation
+    return Attempt(start, sol.status, bool(sol.success), int(sol.nit), bool(ev.success),
+                   float(ev.objective), max((c.max_error for c in ev.cases), default=0.0),
+                   max((c.max_direction_error for c in ev.cases), default=0.0),
+                   (cand.necks / MM).round(4).tolist())
+
+
+def _better(a: Candidate, b: Candidate) -> bool:
+    """``a`` beats ``b``: it meets the targets and ``b`` does not, or a lower objective."""
+    ea, eb = a.evaluation, b.evaluation
+    if ea.success != eb.success:
+        return bool(ea.success)
+    return ea.objective < eb.objective
+
+
+def _tension_words(pcs, free) -> str:
+    t = free.tension_dict(pcs)
+    return ", ".join(f"{nm} {v:.3g} N" for d in t.values() for nm, v in d.items())
+
+
+def solve_continuous(problem: DesignProblem, nlp, d0g, free0: FreeLoads,
+                     source: str = "the initial necks") -> Candidate:
+    """The continuous NLP from screened starts, keeping the best forward-checked design.
+
+    1. At the initial necks ``d0g`` the free tensions are screened by forward solves
+       (:func:`.starts.screen_tensions`): a start whose shape pierces a keep-out leaves
+       IPOPT in ``Infeasible_Problem_Detected`` or in a poor local minimum.
+    2. When IPOPT fails there or its design misses a target, up to two more starts: the
+       best of :data:`.starts.NECK_STARTS` screened neck starts.
+    Every solve is an :class:`.starts.Attempt` in ``problem.notes["attempts"]``.
+    """
     say = problem.say
-    say("solving the continuous problem (IPOPT)")
-    dg, free, sol = problem.run_nlp(nlp, d0g, free0)
-    problem.notes.setdefault("ipopt_status", sol.status)
-    problem.notes.setdefault("nlp_objective", sol.f)
+    pcs = problem.prepared
+    if any(pc.free for pc in pcs):
+        free_s, _ = screen_tensions(problem, nlp.G @ d0g, free0)
+        start = f"{source} with {_tension_words(pcs, free_s)} (screened)"
+    else:
+        free_s, start = free0, source
+    say(f"solving the continuous problem (IPOPT) from {start}")
+    dg, free, sol = problem.run_nlp(nlp, d0g, free_s)
     best = problem.candidate(nlp, dg, free, sol)
-    if not sol.success:
-        lo, hi, ng = problem.lo, problem.hi, len(problem.groups)
-        for start in (np.full(ng, lo + 0.25 * (hi - lo)), np.full(ng, lo + 0.75 * (hi - lo))):
-            say("IPOPT did not converge; restarting from another initial guess")
-            dg2, fr2, sol2 = problem.run_nlp(nlp, start, free0)
+    attempts = [_attempt(best, sol, start)]
+    best_sol = sol
+    if not (sol.success and best.evaluation.success):
+        say(f"{attempts[0].describe()}; screening other starts")
+        for st in neck_starts(problem, nlp.G, free0)[:2]:
+            dg2, fr2, sol2 = problem.run_nlp(nlp, st.necks_g, st.free)
             c2 = problem.candidate(nlp, dg2, fr2, sol2)
-            if c2.evaluation.objective < best.evaluation.objective:
-                best = c2
-            if sol2.success:
+            attempts.append(_attempt(c2, sol2, f"{st.source}, {_tension_words(pcs, st.free)}"))
+            say(attempts[-1].describe())
+            if _better(c2, best):
+                best, best_sol = c2, sol2
+            if sol2.success and c2.evaluation.success:
                 break
+    problem.notes.setdefault("ipopt_status", best_sol.status)
+    problem.notes.setdefault("nlp_objective", best_sol.f)
+    problem.notes.setdefault("attempts", attempts)
     return best

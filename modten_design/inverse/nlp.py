@@ -33,7 +33,8 @@ from ..interrupts import raise_if_interrupted
 from ..units import MM
 
 __all__ = ["EquilibriumNLP", "NeckVariables", "LengthVariables", "ParameterBlock",
-           "NLPLimits", "NLPObjective", "NLPSolution", "OBJECTIVE_TERMS", "COMPLEMENTARITY"]
+           "NLPLimits", "NLPObjective", "NLPSolution", "OBJECTIVE_TERMS", "COMPLEMENTARITY",
+           "keepout_bound", "touch_distance"]
 
 #: Complementarity relaxation of contact force times gap, N·m (wrap targets).
 COMPLEMENTARITY = 1e-9
@@ -128,13 +129,41 @@ def _direction(f, t, j, ctx):
     return f + t.weight * ca.sumsqr(e) / ctx.dtol ** 2
 
 
-def _touch(f, t, j, ctx):
+def keepout_bound(pc, c, margin) -> float:
+    """The lower bound on keep-out candidate ``c``'s gap (m) that guarantees a clearance of
+    ``margin`` for the whole capsule of its segment.
+
+    2 µm inside the margin (IPOPT's feasibility is ~1e-8 m).  A box is sampled at
+    ``BOX_SAMPLES`` points of the segment's axis, ``h`` apart; about its minimum ``D`` at
+    ``s*`` the distance to the box obeys φ(s) ≤ √(D² + (s − s*)²) (the nearest point of the
+    box held fixed), and a sample lies within h/2 of s*, so sampled axis distances of at least
+    √((r + m)² + (h/2)²) guarantee D ≥ r + m (r the capsule radius, m the margin): 0.45 mm
+    more than the margin for a 35 mm segment of radius 16 mm.  Without it a capsule passing a
+    box edge between two samples ended 0.17 mm inside the margin in the forward check.
+    """
+    from ..physics import BOX_SAMPLES
+
+    lim = margin + 2e-3 * MM
+    o, i = pc.model.contact_info[c]
+    if pc.robot.obstacles[o].kind == "box":
+        seg = pc.robot.modules[i].segment
+        half = 0.5 * seg.length / (BOX_SAMPLES - 1)
+        lim = math.sqrt((seg.radius + lim) ** 2 + half ** 2) - seg.radius
+    return lim
+
+
+def touch_distance(a, b, x):
+    """Distance (casadi) of the point ``x`` to the segment ``a``–``b``, m (smoothed by
+    1e-9 m: differentiable on the segment)."""
     import casadi as ca
-    a, b = ctx.lower[:, t.module], ctx.top[:, t.module]
-    x = ca.DM(t.point)
     d = b - a
     s = ca.fmin(ca.fmax(ca.dot(x - a, d) / ca.dot(d, d), 0), 1)
-    dist = ca.sqrt(ca.sumsqr(a + s * d - x) + 1e-18)
+    return ca.sqrt(ca.sumsqr(a + s * d - x) + 1e-18)
+
+
+def _touch(f, t, j, ctx):
+    import casadi as ca
+    dist = touch_distance(ctx.lower[:, t.module], ctx.top[:, t.module], ca.DM(t.point))
     r = float(ctx.pc.robot.modules[t.module].segment.radius)
     return f + t.weight * (dist - r) ** 2 / ctx.tol ** 2
 
@@ -351,7 +380,7 @@ class EquilibriumNLP:
                     lam = z[nq + nd:]
                     lo_g = np.zeros(nc)
                     for c, margin in pc.keep_cand:
-                        lo_g[c] = margin + 2e-3 * MM     # 2 µm inside: IPOPT feasibility ~1e-8 m
+                        lo_g[c] = keepout_bound(pc, c, margin)
                     g_all.append(gap)
                     lbg.append(lo_g)
                     ubg.append(np.full(nc, np.inf))

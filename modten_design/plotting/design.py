@@ -11,7 +11,7 @@ from ..units import MM
 from .frame import resolve_view
 from .shape import RED, axes_for, draw_arrow, plot_shape
 
-__all__ = ["plot_design_case", "plot_design", "design_view"]
+__all__ = ["plot_design_case", "plot_design", "design_view", "plot_yield"]
 
 #: Length of a drawn target direction, m.
 _DIRECTION_LENGTH = 40 * MM
@@ -94,4 +94,43 @@ def plot_design(design, cases=None, *, axes=None, view="auto"):
                 for i in range(k)]
     for i, ax in enumerate(axes):
         plot_design_case(design, i, ax, case=None if cases is None else cases[i], view=v)
+    return axes
+
+
+def plot_yield(report, axes=None):
+    """The error distribution of every target over the printed samples of a
+    :class:`~modten_design.design.YieldReport` (histograms; after re-tuning the free
+    tensions in a second colour), with the target's tolerance and the error reached at 90 %
+    yield marked.  Lengths in mm, directions in degrees.  Returns the Axes (one per target
+    other than keep-outs that never miss)."""
+    import matplotlib.pyplot as plt
+
+    if report.errors is None:
+        raise ValueError("the yield report has no forward-solved samples (monte_carlo = 0)")
+    rows = [j for j in range(len(report.labels))
+            if report.kinds[j] != "keepout" or np.any(report.errors[:, j] > 0)]
+    if axes is None:
+        fig, axes = plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.4), squeeze=False)
+        axes = list(axes[0])
+    for ax, j in zip(axes, rows):
+        deg = report.units[j] == "rad"
+        c = 180.0 / np.pi if deg else 1.0 / MM
+        unit = "deg" if deg else "mm"
+        e = report.errors[:, j] * c
+        e = e[np.isfinite(e)]
+        top = max(float(np.max(e, initial=0.0)), report.tolerances[j] * c * 1.2, 1e-9)
+        bins = np.linspace(0.0, top, 30)
+        ax.hist(e, bins=bins, color="0.55", label="as designed")
+        if report.retune_errors is not None:
+            er = report.retune_errors[:, j] * c
+            ax.hist(er[np.isfinite(er)], bins=bins, histtype="step", lw=1.6, color="C0",
+                    label="tensions re-tuned")
+        ax.axvline(report.tolerances[j] * c, color=RED, lw=1.5, label="tolerance")
+        ax.axvline(report.p90[j] * c, color="k", ls="--", lw=1.0, label="90 % of prints")
+        ax.set_xlabel(f"{report.labels[j]} error, {unit}")
+        ax.set_ylabel("prints")
+        ax.legend(fontsize="x-small")
+    axes[0].set_title(f"yield {100 * report.yield_rate:.0f} % of {report.samples} prints "
+                      f"(±{report.print_tolerance / MM:g} mm necks)", fontsize="small",
+                      loc="left")
     return axes
