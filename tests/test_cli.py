@@ -62,6 +62,7 @@ BAD = {
     ("calibrate",): ["/nonexistent/robot.toml", "/nonexistent/m.toml", "--fit",
                      "stiffness_scale"],
     ("tensions",): ["/nonexistent/task.toml"],
+    ("info",): ["--frobnicate"],
 }
 
 
