@@ -13,6 +13,8 @@ evaluated through :mod:`modten_design.codegen.auto`.  Two paths:
 """
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from ..codegen import BufferedFunction
@@ -45,6 +47,11 @@ def _classify(F, dz, tol, last):
     done = fin & (nf <= tol)
     gen = fin & ~done & ~np.isfinite(dz).all(axis=1)
     return done | ~fin | gen | last, done, gen, nf
+
+
+#: (id(evaluator), thread) -> (evaluator, its private twins' views), shared by the Mapped
+#: of a structure across the batches one thread runs
+_KEPT_TWINS: dict = {}
 
 
 class Mapped:
@@ -90,7 +97,18 @@ class Mapped:
         twins = self.__dict__.get("_twin_list")
         if twins is None:
             private = getattr(self.call, "private", None)
-            twins = self._twin_list = [] if private is not None else [self.call]
+            if private is None:
+                twins = [self.call]
+            else:       # kept per evaluator and calling thread: batch after batch of a
+                # structure makes no new twins, and batches in two threads share none
+                key = (id(self.call), threading.get_ident())
+                kept = _KEPT_TWINS.get(key)
+                if kept is None or kept[0] is not self.call:
+                    if len(_KEPT_TWINS) > 64:
+                        _KEPT_TWINS.clear()
+                    kept = _KEPT_TWINS[key] = (self.call, [])
+                twins = kept[1]
+            self._twin_list = twins
         while len(twins) < k:
             twins.append(self.call.private().views)
         return twins
