@@ -116,6 +116,14 @@ def robot_case(id, text, names, cmd=("shape", "r.toml", "--tension", "T1=1")):
 
 
 R = ROBOT
+for key in ("calibration", "joint_geometry", "stiffness"):   # a scalar where a table belongs
+    robot_case(f"{key}-not-a-table", sub(R, 'name = "tri"', f'name = "tri"\n{key} = 5'),
+               rf"r\.toml: {key}: expected a table, got 5")
+robot_case("law-list", R + "\n[stiffness]\nlaw = [1]\n", r"r\.toml: stiffness\.law: expected a "
+                                                          r"table")
+robot_case("tendon-table", sub(R.split("[[tendon]]")[0], 'name = "tri"',
+                               'name = "tri"\ntendon = { name = "T1" }'),
+           r"r\.toml: tendon: expected an array of tables")
 robot_case("bool-length", sub(R, "joint_length_mm = 24.0", "joint_length_mm = true"),
            "joint_length_mm")
 robot_case("string-length", sub(R, "joint_length_mm = 24.0", 'joint_length_mm = "24"'),
@@ -328,6 +336,16 @@ table_case("inf", sub(TABLE, "5.0,3,", "5.0,inf,"), "angle")
 table_case("overflow", sub(TABLE, "5.0,3,", "5.0,1e400,"), "angle")
 table_case("duplicate-angle", sub(TABLE, "5.0,6,", "5.0,3,"), "angle|line")
 table_case("decreasing", sub(TABLE, "5.0,6,", "5.0,1,"), "angle|line")
+table_case("metadata-geometry-scalar", "# geometry: 5\n" + TABLE,
+           r"neck_5\.0mm\.csv: # geometry: expected a table, got 5")
+table_case("metadata-list-table", '# fixed_end_moment_nmm: {"a": 1}\n' + TABLE,
+           r"# fixed_end_moment_nmm: expected a list")
+for id, manifest, names in [("failed-scalar", {"failed": 5}, r"failed: expected an array"),
+                            ("tables-table", {"tables": {"file": "x"}}, r"tables: expected"),
+                            ("necks-strings", {"necks": ["neck_4.0mm.csv"]}, r"necks #1: ")]:
+    case(f"fea-sweep-folder-{id}", ["stiffness", "fit", "sw"],
+         {"sw": None, "sw/neck_4.0mm.csv": TABLE.replace("5.0,", "4.0,"),
+          "sw/sweep.json": json.dumps(manifest)}, r"sweep\.json: " + names)
 table_case("unit-unknown", TABLE.replace("angle_deg", "angle_furlong"), "angle_furlong")
 table_case("neck-zero", TABLE.replace("5.0,", "0.0,"), "neck")
 table_case("neck-huge", TABLE.replace("5.0,", "1e300,"), "neck")
@@ -397,6 +415,13 @@ def task_case(id, text, names, extra=(), files=None, cmd="design"):
 
 
 T = TASK
+task_case("design-scalar", sub(T, "[design]\nmonte_carlo = 0", "design = 5"),
+          r"t\.toml: design: expected a table, got 5")
+task_case("case-table", sub(T, "[[case]]\nname", "[case]\nname").replace(
+    "[[case.target]]", "[[case.target]]"), r"t\.toml: case: expected an array of tables")
+task_case("free-tensions-not-a-table", sub(T, "free_tensions_n = { T1 = [0.0, 5.0] }",
+                                 "free_tensions_n = 5"),
+          r"t\.toml: case #1\.free_tensions_n: expected a table, got 5")
 task_case("target-scalar", sub(T, "[[case.target]]\nkind", "target = 5\n[[x]]\nkind"),
           "target|x")
 task_case("case-target-int", T.replace('free_tensions_n = { T1 = [0.0, 5.0] }',
@@ -737,6 +762,9 @@ case("fea-sweep-step-deg-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg
 case("fea-sweep-max-angle-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg", "1e-9",
                                       "-o", "fo"], {},
      r"--max-angle-deg / --step-deg gives .* \(raise --step-deg\)")
+case("fea-sweep-step-not-whole", ["fea", "sweep", "--necks", "4", "--step-deg", "7", "-o",
+                                  "fo"], {}, r"--max-angle-deg must be a whole number .* "
+                                             r"--step-deg")
 case("fea-sweep-output-file", ["fea", "sweep", "--necks", "4", "-o", "afile"], FEA, "afile")
 case("fea-sweep-table-exists", ["fea", "sweep", "--necks", "4", "-o", "old"], FEA,
      "neck_4.0mm.csv")
@@ -765,6 +793,18 @@ for id, extra, files, names in [
         ("sections-bogus", ["r.toml", "meas.toml", "--fit", "section_scale", "--sections",
                             "x-y"], {}, "--sections")]:
     case(f"calibrate-{id}", ["calibrate", *extra], {**CAL, **files}, names)
+MEAS_TEXT = CAL["meas.toml"]
+for id, old, new, names in [
+        ("pose-table", MEAS_TEXT[MEAS_TEXT.find("[[pose]]"):], "pose = { name = 'a' }\n",
+         r"meas\.toml: pose: expected an array of tables, got a table"),
+        ("tensions-scalar", "tensions_n = { T1 = 0.2 }", "tensions_n = 5",
+         r"meas\.toml: pose #1\.tensions_n: expected a table, got 5"),
+        ("theta-scalar", "theta_deg = [26.544751", "theta_deg = 3\nx = [26.544751",
+         r"meas\.toml: pose #1\.theta_deg: expected a list, got 3")]:
+    if old in MEAS_TEXT:
+        case(f"calibrate-measurements-{id}", ["calibrate", "r.toml", "meas.toml", "--fit",
+                                              "stiffness_scale"],
+             {**CAL, "meas.toml": MEAS_TEXT.replace(old, new, 1)}, names)
 
 # =========================================================================== workspace
 WS = {"r.toml": R, "adir": None}
@@ -782,6 +822,10 @@ for id, extra, names in [
     case(f"workspace-{id}", ["workspace", "r.toml", *extra], WS, names)
 case("workspace-robot-bad", ["workspace", "b.toml", "--tension", "T1=0:1"],
      {"b.toml": sub(R, "count = 3", "count = -3")}, "count")
+
+# =========================================================================== info
+case("info-unknown-option", ["info", "--frobnicate"], {}, "--frobnicate")
+case("info-positional", ["info", "robot.toml"], {}, "robot.toml")
 
 # =========================================================================== demo
 case("demo-output-file", ["demo", "-o", "afile"], {"afile": "x"}, "afile")

@@ -150,8 +150,8 @@ def default_angles(max_angle: float = 30 * DEG, step: float = 3 * DEG) -> np.nda
                              f"steps; at most {MAX_FEA_STEPS} are allowed (raise step_deg)")
     n = int(round(abs(max_angle) / step))
     if n < 1 or not math.isclose(n * step, abs(max_angle), rel_tol=1e-9):
-        raise ParameterError(f"max_angle must be a whole number of steps, got {max_angle} rad "
-                             f"with step {step} rad")
+        raise ParameterError(f"max_angle_deg must be a whole number (>= 1) of step_deg, got "
+                             f"{math.degrees(max_angle):g} and {math.degrees(step):g} deg")
     return np.sign(max_angle) * step * np.arange(n + 1)
 
 
