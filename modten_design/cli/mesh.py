@@ -51,8 +51,9 @@ def add_geometry_options(p, neck: str = "--neck"):
     g.add_argument("--profile", choices=("arc", "cosine"),
                    help=lazy_help(lambda: f"meridian shape ({_reference('profile')})"))
     # the joint's field names in the library's messages -> these options (cli.as_typed)
+    neck_dest = "neck" if neck == "--neck" else "necks"
     p.set_defaults(library_names={**{field: opt for opt, field in _GEOMETRY_OPTIONS.items()},
-                                  "neck_diameter": "neck" if neck == "--neck" else "necks"})
+                                  "neck_diameter": neck_dest, "neck_mm": neck_dest})
 
 
 def _add_mesh_options(p):

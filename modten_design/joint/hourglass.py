@@ -343,4 +343,6 @@ def reference_joint(neck_mm: float, **changes) -> HourglassJoint:
         neck = float(neck_mm) * MM
     except (TypeError, ValueError):
         raise ParameterError(f"neck_mm must be a number, got {neck_mm!r}") from None
+    if isinstance(neck_mm, bool) or not math.isfinite(neck):
+        raise ParameterError(f"neck_mm must be a finite number of mm, got {neck_mm!r}")
     return HourglassJoint(neck_diameter=neck, **changes)
