@@ -22,7 +22,12 @@ from .calibrate import UnitFit, fit_unit  # noqa: F401
 from .physics_estimator import JointEstimates, PhysicsEstimator  # noqa: F401
 from .simulate import (  # noqa: F401
     Nuisances, SimulatedUnits, draw_units, simulate_rig, simulate_robot, random_tilts)
-from .chain import Kinematics, RobotShape, chain_shape, robot_fields  # noqa: F401
+from .chain import (  # noqa: F401
+    Kinematics, RobotShape, chain_shape, robot_fields, coil_contributions)
+from .learned import LearnedEstimator  # noqa: F401
+from .model import SensingModel, fit_model, load_model  # noqa: F401
+from .schedules import (  # noqa: F401
+    SCHEDULES, Schedule, schedule, schedule_period, estimate_schedule, simulate_schedule)
 
 __all__ = [
     "CoilSpec", "SensingSpec", "SENSING_KEYS", "sensing_from_dict", "load_sensing",
@@ -32,5 +37,7 @@ __all__ = [
     "samples_csv", "write_samples", "estimates_csv", "gravity_labels", "LABEL_METHODS",
     "UnitFit", "fit_unit", "JointEstimates", "PhysicsEstimator", "Nuisances",
     "SimulatedUnits", "draw_units", "simulate_rig", "simulate_robot", "random_tilts",
-    "Kinematics", "RobotShape", "chain_shape", "robot_fields",
+    "Kinematics", "RobotShape", "chain_shape", "robot_fields", "coil_contributions",
+    "LearnedEstimator", "SensingModel", "fit_model", "load_model", "SCHEDULES", "Schedule",
+    "schedule", "schedule_period", "estimate_schedule", "simulate_schedule",
 ]

@@ -181,3 +181,27 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
     ok = bool(sol.success) and sol.status > 0
     return UnitFit(int(joint), cal, dict(zip(PARAM_NAMES, sig.tolist())), q, float(shift),
                    rms, ok, str(sol.message), int(sol.nfev))
+
+
+def corrected_labels(spec: SensingSpec, unit: UnitCalibration, accel, *, iterations: int = 6):
+    """Gravity labels with a unit's fitted board mounting and rig tilt removed.
+
+    Solves ``joint_accel(q, unit) = accel`` for each reading's tilt coordinates by
+    Gauss–Newton from the exact labels (the board's turn about the axis, which the fit does
+    not see, stays in).  Returns (θ, λ), rad, shape (m,).
+    """
+    from .joint import angles_of
+    a = np.asarray(accel, float)
+    th, la = gravity_labels(a, spec)
+    q = coordinates_of(th, la)
+    g = np.linalg.norm(a, axis=1)
+    h = 1e-7
+    for _ in range(iterations):
+        r = joint_accel(spec, q, unit, g=1.0) - a / g[:, None]
+        J = np.stack([(joint_accel(spec, q + h * e, unit, g=1.0)
+                       - joint_accel(spec, q, unit, g=1.0)) / h
+                      for e in np.eye(2)], axis=-1)
+        step = np.linalg.solve(np.einsum("mka,mkb->mab", J, J),
+                               np.einsum("mka,mk->ma", J, r)[..., None])[..., 0]
+        q = q - step
+    return angles_of(q)

@@ -19,7 +19,7 @@ from .field import coil_field_at
 from .hardware import SensingSpec
 from .joint import NOMINAL, coil_axis, coordinates_of, sensor_pose
 
-__all__ = ["Kinematics", "RobotShape", "chain_shape", "robot_fields"]
+__all__ = ["Kinematics", "RobotShape", "chain_shape", "robot_fields", "coil_contributions"]
 
 
 class Kinematics:
@@ -63,43 +63,46 @@ def _lower(rot):
     return np.concatenate([eye, rot[:, :-1]], axis=1)
 
 
-def robot_fields(kin: Kinematics, spec: SensingSpec, units, q, on) -> np.ndarray:
-    """Debiased readings of every sensor with the coils ``on`` (the sum of their fields).
+def coil_contributions(kin: Kinematics, spec: SensingSpec, units, q) -> np.ndarray:
+    """Every coil's field at every sensor, read in that sensor's axes.
 
     Parameters
     ----------
     kin : Kinematics
     spec : SensingSpec
-    units : sequence of UnitCalibration, length n
+    units : sequence of UnitCalibration, length n, or None (nominal)
         Joint j's unit pair: coil j's gain and tilt, board j's mount and soft iron.
     q : ndarray, shape (m, n, 2)
         Tilt coordinates of every joint, rad.
-    on : array_like of bool, shape (n,) or (m, n)
-        Which coils are on.
 
     Returns
     -------
-    ndarray, shape (m, n, 3)
-        T, each sensor's axes.
+    ndarray, shape (m, n, n, 3)
+        ``[pose, sensor, coil]``, T.
     """
     rot, piv, _ = kin.frames(q)
     m, n = rot.shape[:2]
-    on = np.broadcast_to(np.asarray(on, bool), (m, n))
     low = _lower(rot)
     units = list(units) if units is not None else [NOMINAL] * n
     axes = np.stack([coil_axis(u) for u in units])                     # (n, 3) lower frame
-    gains = np.array([u.gain for u in units])
+    gains = np.broadcast_to(np.array([u.gain for u in units]), (m, n))
     centres = piv - spec.coil_below_joint * low[..., :, 2]              # (m, n, 3)
     caxis = np.einsum("mnij,nj->mni", low, axes)
-    out = np.zeros((m, n, 3))
+    out = np.zeros((m, n, n, 3))
     for j in range(n):                                                  # sensor j
-        p_local, read = sensor_pose(spec, units[j], np.eye(3))
+        _, read = sensor_pose(spec, units[j], np.eye(3))                # board -> reading
         x = piv[:, j] + np.einsum("mij,j->mi", rot[:, j], spec.sensor_point)
-        B = coil_field_at(spec.coil, centres, caxis, x[:, None, :],
-                          gain=np.broadcast_to(gains, (m, n)) * on)     # (m, n, 3) base
-        b = B.sum(axis=1)
-        out[:, j] = np.einsum("ij,mkj,mk->mi", read, rot[:, j], b)
+        B = coil_field_at(spec.coil, centres, caxis, x[:, None, :], gain=gains)
+        out[:, j] = np.einsum("ij,mkj,mck->mci", read, rot[:, j], B)
     return out
+
+
+def robot_fields(kin: Kinematics, spec: SensingSpec, units, q, on) -> np.ndarray:
+    """Debiased readings of every sensor with the coils ``on`` (bool (n,) or (m, n)): the sum
+    of their fields (:func:`coil_contributions`), T, shape (m, n, 3)."""
+    c = coil_contributions(kin, spec, units, q)
+    on = np.broadcast_to(np.asarray(on, bool), c.shape[:1] + c.shape[2:3])
+    return np.einsum("mjci,mc->mji", c, on.astype(float))
 
 
 @dataclass(frozen=True)

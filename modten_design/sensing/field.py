@@ -31,7 +31,7 @@ __all__ = ["cel", "solenoid_field", "coil_field", "coil_field_at", "magpylib_fie
            "RADIAL_NODES", "MU0"]
 
 MU0 = 4e-7 * np.pi * 1.00000000055   #: vacuum permeability, N/A² (CODATA 2018)
-RADIAL_NODES = 6                     #: Gauss–Legendre nodes across the winding's thickness
+RADIAL_NODES = 4                     #: Gauss–Legendre nodes across the winding's thickness
 
 
 def cel(kc, p, c, s, *, tol: float = 1e-15, max_iterations: int = 30) -> np.ndarray:

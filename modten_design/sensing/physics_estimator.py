@@ -16,12 +16,15 @@ from ..errors import DataError, ParameterError
 from ..units import DEG
 from .calibrate import SIGMA_FIELD
 from .hardware import SensingSpec
-from .joint import NOMINAL, UnitCalibration, angles_of, joint_field, rotations
+from .field import coil_field_at
+from .joint import (NOMINAL, UnitCalibration, angles_of, coil_axis, joint_field, rotations,
+                    sensor_pose)
 
 __all__ = ["JointEstimates", "PhysicsEstimator", "GRID_BEND"]
 
 GRID_BEND = 60 * DEG      #: the starting grid covers bends up to this
 SCALE_SIGMA = 0.03        #: prior 1-σ of a reading's field scale
+CHUNK = 1024              #: readings solved together
 WEAK = 0.25               #: a field below this share of the model's weakest is refused
 
 
@@ -88,8 +91,8 @@ class PhysicsEstimator:
     def _grid(self, joint: int):
         g = self._grids.get(joint)
         if g is None:
-            r = np.linspace(0.0, GRID_BEND, 31)[1:]
-            a = np.linspace(-np.pi, np.pi, 72, endpoint=False)
+            r = np.linspace(0.0, GRID_BEND, 21)[1:]
+            a = np.linspace(-np.pi, np.pi, 48, endpoint=False)
             rr, aa = np.meshgrid(r, a)
             q = np.vstack([[0.0, 0.0], np.column_stack([(rr * np.cos(aa)).ravel(),
                                                         (rr * np.sin(aa)).ravel()])])
@@ -125,11 +128,7 @@ class PhysicsEstimator:
         if f.ndim != 2 or f.shape[1] != 3 or joints.shape != (f.shape[0],):
             raise ParameterError("fields must be (n, 3) and joints (n,)")
         n = f.shape[0]
-        q = np.zeros((n, 2))
-        ls = np.zeros(n)
-        cov = np.full((n, 2, 2), np.nan)
-        ok = np.zeros(n, bool)
-        nit = 0
+        q0 = np.zeros((n, 2))
         for j in np.unique(joints):
             idx = np.flatnonzero(joints == j)
             gq, gb, weakest = self._grid(int(j))
@@ -141,9 +140,12 @@ class PhysicsEstimator:
                 raise DataError(f"{name}: the debiased field is {norm[bad[0]] * 1e6:.2f} µT, "
                                 f"too weak for the model (its weakest is {weakest * 1e6:.1f} "
                                 "µT): was the coil on, and is the model of this coil?")
-            start = np.argmax((f[idx] / norm[:, None]) @ gb.T, axis=1)
-            qi, lsi, ci, oki, it = self._solve(int(j), f[idx], gq[start], max_iter)
-            q[idx], ls[idx], cov[idx], ok[idx] = qi, lsi, ci, oki
+            q0[idx] = gq[np.argmax((f[idx] / norm[:, None]) @ gb.T, axis=1)]
+        q, cov = np.zeros((n, 2)), np.zeros((n, 2, 2))
+        ok, nit = np.zeros(n, bool), 0
+        for s in range(0, n, CHUNK):                 # pieces that stay in the cache
+            sl = slice(s, s + CHUNK)
+            q[sl], _, cov[sl], ok[sl], it = self._solve(joints[sl], f[sl], q0[sl], max_iter)
             nit = max(nit, it)
         theta, lam = angles_of(q)
         sigma = np.sqrt(np.clip(np.trace(cov, axis1=1, axis2=2), 0, None))
@@ -151,11 +153,24 @@ class PhysicsEstimator:
         return JointEstimates(joints.copy(), theta, lam, q, cov, sigma, ok, msg, nit,
                               self.name)
 
-    def _model(self, joint, x):
-        return joint_field(self.spec, x[:, :2], self.unit(joint), gain=np.exp(x[:, 2]),
-                           rotation=rotations(x[:, :2]))
+    def _statics(self, joints):
+        """Per reading: the coil's axis and gain and the board's fixed reading matrix."""
+        uniq, inv = np.unique(joints, return_inverse=True)
+        axes = np.stack([coil_axis(self.unit(j)) for j in uniq])
+        gains = np.array([self.unit(j).gain for j in uniq])
+        reads = np.stack([sensor_pose(self.spec, self.unit(j), np.eye(3))[1] for j in uniq])
+        return axes[inv], gains[inv], reads[inv]
 
-    def _solve(self, joint, f, q0, max_iter):
+    def _model(self, statics, x):
+        axes, gains, reads = statics
+        R = rotations(x[:, :2])
+        p = R @ self.spec.sensor_point
+        centre = np.array([0.0, 0.0, -self.spec.coil_below_joint])
+        B = coil_field_at(self.spec.coil, centre, axes, p, gain=gains * np.exp(x[:, 2]))
+        return np.einsum("mij,mkj,mk->mi", reads, R, B)
+
+    def _solve(self, joints, f, q0, max_iter):
+        statics = self._statics(joints)
         m = f.shape[0]
         x = np.column_stack([q0, np.zeros(m)])
         h = 1e-6
@@ -163,13 +178,13 @@ class PhysicsEstimator:
         done = np.zeros(m, bool)
         it = 0
         for it in range(1, max_iter + 1):
-            b0 = self._model(joint, x)
+            b0 = self._model(statics, x)
             r = np.concatenate([b0 - f, x[:, 2:3]], axis=1) * w
             J = np.zeros((m, 4, 3))
             for a in range(3):
                 dx = x.copy()
                 dx[:, a] += h
-                J[:, :3, a] = (self._model(joint, dx) - b0) / h
+                J[:, :3, a] = (self._model(statics, dx) - b0) / h
             J[:, 3, 2] = 1.0
             J *= w[None, :, None]
             JtJ = np.einsum("mka,mkb->mab", J, J)

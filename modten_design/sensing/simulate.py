@@ -206,13 +206,13 @@ def simulate_robot(spec: SensingSpec, units: SimulatedUnits, kin, q, *, samples:
     columns : tuple
         The CSV's columns (``run`` = ``run``, waypoints 1..m, joints 1..n).
     """
-    from .chain import robot_fields
+    from .chain import coil_contributions
     rng = np.random.default_rng(seed)
     q = np.asarray(q, float)
     m, n = q.shape[:2]
     rot, _, _ = kin.frames(q)
-    fields = np.stack([robot_fields(kin, spec, units.units, q, np.arange(n) == j)[:, j]
-                       for j in range(n)], axis=1)                   # (m, n, 3)
+    c = coil_contributions(kin, spec, units.units, q)
+    fields = c[:, np.arange(n), np.arange(n)]                        # (m, n, 3): coil j alone
     earth = _earth(nuisances, rng)
     gravity = np.asarray(kin.robot.gravity, float)
     force = -gravity if np.linalg.norm(gravity) > 0 else np.array([0, 0, STANDARD_GRAVITY])
@@ -235,3 +235,28 @@ def simulate_robot(spec: SensingSpec, units: SimulatedUnits, kin, q, *, samples:
             out.add(run, w + 1, j + 1, "on", ts, mag, a)
             t = ts[-1] + spec.read_per_sensor
     return out.columns()
+
+
+def statics_poses(robot, m: int, rng, *, max_tension: float = 1.0) -> np.ndarray:
+    """Tilt coordinates (k ≤ m, n, 2) of equilibrium shapes for random tendon tensions.
+
+    Each pose pulls one or two adjacent tendons with tensions uniform in (0, max_tension] N
+    (the statics solver, :func:`modten_design.statics.solve_shapes`); unconverged cases and
+    shapes bent past the robot's ``bend_limit`` are dropped.
+    """
+    from ..statics import solve_shapes
+    names = [t.name for t in robot.tendons]
+    if not names:
+        raise ParameterError(f"robot {robot.name!r} has no tendons to pose it with")
+    cases = []
+    for _ in range(m):
+        k = int(rng.integers(len(names)))
+        case = {names[k]: float(rng.uniform(0.05, 1.0) * max_tension)}
+        if len(names) > 1 and rng.uniform() < 0.5:
+            case[names[(k + 1) % len(names)]] = float(rng.uniform(0.05, 1.0) * max_tension)
+        cases.append({n: case.get(n, 0.0) for n in names})
+    batch = solve_shapes(robot, cases, compiled=False)
+    ok = np.asarray(batch.converged, bool) & np.all(np.asarray(batch.lam)
+                                                     <= robot.bend_limit, axis=1)
+    th, la = np.asarray(batch.theta)[ok], np.asarray(batch.lam)[ok]
+    return np.stack([-la * np.sin(th), la * np.cos(th)], axis=-1)
