@@ -45,6 +45,8 @@ from .solver import may_cross, problem_for, solve_shape
 
 __all__ = ["EquilibriumModel", "EquilibriumData"]
 
+_F64 = np.float64
+_INF = math.inf
 _NO_ACTIVE = np.zeros(0, dtype=bool)
 _NO_ACTIVE.setflags(write=False)
 
@@ -172,41 +174,40 @@ class EquilibriumModel:
         """
         if data.model is not self:
             raise ParameterError("data was made by another EquilibriumModel")
-        warm = data._warm
-        p = data._p
-        ts = self._tension_slice
-        if type(tensions) is dict:
-            vals = np.zeros(self.n_tendons)
+        tt = type(tensions)
+        if tt is np.ndarray:
+            vals = tensions.tolist()            # Python numbers: quick to check
+        elif tt is dict:
+            vals = [0.0] * self.n_tendons
             for nm, v in tensions.items():
                 j = self._index.get(nm)
                 if j is None:
                     raise ParameterError(f"unknown tendon {nm!r}; the robot has "
                                          f"{', '.join(self.tendon_names)}")
                 vals[j] = v
-            tensions = vals
-        elif len(tensions) != self.n_tendons:
+        else:
+            vals = list(tensions)
+        if len(vals) != self.n_tendons:
             raise ParameterError(f"tensions must be {self.n_tendons} values (N, in the order "
-                                 f"{', '.join(self.tendon_names)}), got {len(tensions)}")
-        for v in tensions:
-            try:
-                ok = 0.0 <= v < math.inf and type(v) is not bool
-            except TypeError:
-                ok = False
-            if not ok:
+                                 f"{', '.join(self.tendon_names)}), got {len(vals)}")
+        for v in vals:
+            tv = type(v)
+            if not ((tv is float or tv is int or tv is _F64) and 0.0 <= v < _INF):
+                if isinstance(v, (int, float, np.floating, np.integer)) and \
+                        not isinstance(v, (bool, np.bool_)) and 0.0 <= v < _INF:
+                    continue                   # another numeric type, in range
                 raise ParameterError(f"tensions must be finite numbers >= 0 N, got {v!r}")
-        p[ts] = tensions
+        data._p[self._tension_slice] = tensions if tt is np.ndarray else vals
         data._shape = None
-        if warm is not None:
-            status = warm.solve()
-            info = warm.info
-            if status == 0 and info[4] < self._turn2:     # no tendon can have turned
-                data.nit = int(info[0])
-                data.residual = float(info[1])
+        call = data._call
+        if call is not None:
+            status = call(*data._args)
+            info = data._info
+            if status == 0 and (info[4] < self._turn2 or
+                                not may_cross(self._problem, data.state)):
+                data._solved = True             # nit, residual: read from info
                 return
-            if status == 0 and not may_cross(self._problem, warm.z):
-                data.nit = int(info[0])
-                data.residual = float(info[1])
-                return
+            warm = data._warm
             if status == 0:                 # back to the start: solve_shape decides
                 nz = len(warm.z)
                 warm.z[:] = warm.factor[nz * nz + nz:nz * nz + 2 * nz]
@@ -214,7 +215,7 @@ class EquilibriumModel:
         try:
             self._solve_alone(data)
         except ConvergenceError:
-            data.residual = math.nan        # the state is the previous equilibrium
+            data._solved = False            # the state is the previous equilibrium
             raise
 
     def _solve_alone(self, data):
@@ -228,8 +229,9 @@ class EquilibriumModel:
         if len(shape.state) != len(z):          # pragma: no cover - one structure
             raise ParameterError("solve_shape solved another structure")
         z[:] = shape.state
-        data.nit, data.residual = int(shape.nit), float(shape.residual)
+        data._info[0], data._info[1] = shape.nit, shape.residual
         data._shape = shape
+        data._solved = True
 
 
 class EquilibriumData:
@@ -261,9 +263,22 @@ class EquilibriumData:
         self.state = warm.z if warm is not None else np.zeros(model._problem.nz)
         self.q = self.state[:model._problem.nq]
         self.tensions = self._p[model._tension_slice]
-        self.nit = 0
-        self.residual = math.nan
+        # the C call and its buffers (iterations, residual, evaluations, z·z)
+        self._call = warm._fn if warm is not None else None
+        self._args = warm._args if warm is not None else ()
+        self._info = warm.info if warm is not None else np.zeros(5)
+        self._solved = False
         self._shape = None
+
+    @property
+    def nit(self) -> int:
+        """Newton iterations of the last solve (chord steps included)."""
+        return int(self._info[0]) if self._solved else 0
+
+    @property
+    def residual(self) -> float:
+        """Max-norm of the last solve's final residual, N·m (NaN: no successful solve)."""
+        return float(self._info[1]) if self._solved else math.nan
 
     def reset(self) -> None:
         """Back to straight, no tension, no kept factor."""
@@ -271,12 +286,12 @@ class EquilibriumData:
         self._p[:] = self.model._p0
         if self._warm is not None:
             self._warm.forget()
-        self.nit, self.residual, self._shape = 0, math.nan, None
+        self._solved, self._shape = False, None
 
     def shape(self) -> Shape:
         """The full :class:`~modten_design.statics.Shape` of the last solve (made now: the
         frames, stability, self-contact and warnings of ``solve_shape``'s result)."""
-        if not math.isfinite(self.residual):
+        if not self._solved:
             raise ParameterError("no solve yet: call EquilibriumModel.solve first")
         if self._shape is None:
             m = self.model

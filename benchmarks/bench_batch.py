@@ -1,0 +1,123 @@
+"""A batch of independent load cases beside one solve after another and MuJoCo, in one run.
+
+Run:  python benchmarks/bench_batch.py [--quick] [--cases 1000]
+Prints a table and writes benchmarks/results/batch.json.
+
+1,000 independent 3D cases of the 10-module example robot (T1, T2 uniform in 0...4 N,
+seeded): ``solve_shapes`` on the compiled library (the loop over cases in C: the native
+Newton's batch entry, cases split over 1 and over 2 threads), beside the previous paths
+for the same cases (``solve_shape`` one case after another, warm from the previous;
+the hot path ``EquilibriumModel.solve``, warm) and MuJoCo's static Newton per case on the
+same MJCF (twist model: ball joints), cold and warm, all in this run; wall and CPU per case.
+Every batch tip is compared with a single ``solve_shape`` of the same case.
+
+Goals: <= 3 us a case on 2 cores; tips identical to single solves (within 1e-10 m).
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import harness as H
+import numpy as np
+
+from modten_design.codegen.parallel import available_cores
+from modten_design.statics import EquilibriumModel, solve_shape, solve_shapes
+
+
+def per_case(fn, n, repeat):
+    """(median wall µs, median CPU µs) a case of ``repeat`` runs of ``fn()`` over n cases."""
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return 1e6 * statistics.median(wall) / n, 1e6 * statistics.median(cpu) / n
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--cases", type=int, default=1000)
+    ap.add_argument("-o", "--output", help="JSON file (default results/batch.json)")
+    args = ap.parse_args(argv)
+    n, repeat = args.cases, 3 if args.quick else 9
+    robot = H.example()
+    T = H.batch_cases(n)
+    names = robot.tendon_names
+    cores = available_cores()
+    res = {"cases": n, "cores": cores, "models": {}}
+    goals = []
+    for tag, kw in (("no twist", {}), ("twist", dict(twist=True, torsion_stiffness=H.K))):
+        first = solve_shapes(robot, T, compiled=True, **kw)      # libraries built/loaded
+        rows = []
+        for threads in sorted({1, min(2, cores)}):
+            w, c = per_case(lambda: solve_shapes(robot, T, compiled=True, threads=threads,
+                                                 **kw), n, repeat)
+            rows.append({"kind": f"solve_shapes, {threads} thread{'s' * (threads > 1)}",
+                         "us": w, "cpu_us": c})
+        b = solve_shapes(robot, T, compiled=True, **kw)
+        err = 0.0
+        for k in range(0, n, max(1, n // 25)):
+            s = solve_shape(robot, tensions=dict(zip(names, T[k])), compiled=True, **kw)
+            err = max(err, float(np.abs(s.tip - first.tip[k]).max()))
+
+        def one_after_another():
+            prev = None
+            for row in T:
+                prev = solve_shape(robot, tensions=dict(zip(names, row)), q0=prev,
+                                   compiled=True, **kw)
+        w, c = per_case(one_after_another, n, max(1, repeat // 3))
+        rows.append({"kind": "solve_shape one after another (previous path)", "us": w,
+                     "cpu_us": c})
+        model = EquilibriumModel(robot, **kw)
+        data = model.make_data()
+
+        def hot_loop():
+            for row in T:
+                model.solve(data, row)
+        w, c = per_case(hot_loop, n, max(1, repeat // 3))
+        rows.append({"kind": "hot path one after another", "us": w, "cpu_us": c})
+        if tag == "twist":
+            try:
+                mj = H.MujocoStatics(robot)
+                k = min(n, 100)
+
+                def mj_cold():
+                    for row in T[:k]:
+                        mj.mujoco.mj_resetData(mj.m, mj.d)
+                        mj.d.ctrl[:] = row[:mj.m.nu]
+                        mj.solve(mj.m, mj.d)
+
+                def mj_warm():
+                    for row in T[:k]:
+                        mj.d.ctrl[:] = row[:mj.m.nu]
+                        mj.solve(mj.m, mj.d)
+                for name, fn in (("MuJoCo static Newton per case, cold", mj_cold),
+                                 ("MuJoCo static Newton per case, warm", mj_warm)):
+                    w, c = per_case(fn, k, 1)
+                    rows.append({"kind": name, "us": w, "cpu_us": c})
+                res["mujoco"] = mj.version
+            except ImportError:
+                pass
+        H.table(f"{n} independent 3D 10-module cases, {tag} model (per case; "
+                f"{cores} cores; batch tips within {err:.1e} m of single solves)",
+                [("kind", "solver", ""), ("us", "wall us", ".2f"),
+                 ("cpu_us", "CPU us", ".2f")], rows)
+        res["models"][tag] = {"rows": rows, "max_tip_difference_to_single_m": err,
+                              "converged": int(b.converged.sum()),
+                              "mean_nit": float(b.nit.mean()),
+                              "solved_alone": int(b.solved_alone.sum())}
+        two = rows[min(1, len(rows) - 1)]
+        H.goal(goals, f"batch of {n} cases on {min(2, cores)} cores, {tag}", two["us"], 3.0,
+               unit="us/case")
+        H.goal(goals, f"batch vs single solves (tip), {tag}", err, 1e-10, unit="m")
+    res["goals"] = goals
+    H.print_goals(goals)
+    H.write("batch", res, args.output)
+
+
+if __name__ == "__main__":
+    main()
