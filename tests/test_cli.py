@@ -63,6 +63,10 @@ BAD = {
                      "stiffness_scale"],
     ("tensions",): ["/nonexistent/task.toml"],
     ("info",): ["--frobnicate"],
+    ("sense", "fit"): ["/nonexistent/train.csv", "-o", "{tmp}/m.json"],
+    ("sense", "estimate"): ["/nonexistent/m.json", "/nonexistent/s.csv", "-o", "{tmp}/e.csv"],
+    ("sense", "simulate"): ["/nonexistent/robot.toml", "-o", "{tmp}/sim"],
+    ("sense", "schedule"): ["/nonexistent/robot.toml"],
 }
 
 

@@ -533,6 +533,32 @@ case("tensions-robot-bad", ["tensions", "t.toml", "--robot", "b.toml"],
 case("tensions-output-folder", ["tensions", "t.toml", "-o", "adir"],
      {"r.toml": R, "t.toml": T, "adir": None}, "adir")
 
+# =========================================================================== modten assemble
+DESIGN_JSON = json.dumps({"necks_mm": [5.0, 5.0, 5.0], "free_tensions_n": {"reach": {"T1": 1.0}},
+                          "type_choice": [0, 0, 0]})
+PARTS = "".join(f'[[part]]\nid = "P{i}"\nneck_mm = 5.0{i}\n' for i in range(4))
+ASM = {"r.toml": R, "t.toml": T, "d.json": DESIGN_JSON, "p.toml": PARTS}
+for aid, files, names in [
+        ("parts-missing", {"p.toml": "x = 1\n"}, r"p\.toml"),
+        ("parts-none", {"p.toml": ""}, r"p\.toml.*\[\[part\]\]"),
+        ("parts-both", {"p.toml": sub(PARTS, "neck_mm = 5.00", "neck_mm = 5.0\nk_nmm_per_deg = 3")},
+         "neck_mm.*k_nmm_per_deg"),
+        ("parts-neck-string", {"p.toml": sub(PARTS, "neck_mm = 5.00", 'neck_mm = "5"')}, "neck_mm"),
+        ("parts-dup-id", {"p.toml": PARTS.replace('"P1"', '"P0"')}, "P0"),
+        ("parts-too-few", {"p.toml": '[[part]]\nid = "A"\nneck_mm = 5.0\n'}, "parts"),
+        ("parts-type-int", {"p.toml": sub(PARTS, 'id = "P0"', 'id = "P0"\ntype = 9')}, "type"),
+        ("design-not-json", {"d.json": "{"}, r"d\.json"),
+        ("design-necks-short", {"d.json": json.dumps({"necks_mm": [5.0]})}, "necks_mm"),
+        ("design-tensions-bad", {"d.json": json.dumps({"necks_mm": [5.0] * 3,
+                                                       "free_tensions_n": 5})},
+         "free_tensions_n"),
+        ("design-case-unknown", {"d.json": json.dumps({"necks_mm": [5.0] * 3,
+                                                       "free_tensions_n": {"x": {"T1": 1}}})},
+         "x")]:
+    case(f"assemble-{aid}", ["assemble", "t.toml", "d.json", "p.toml"], {**ASM, **files}, names)
+case("assemble-output-folder", ["assemble", "t.toml", "d.json", "p.toml", "-o", "adir"],
+     {**ASM, "adir": None}, "adir")
+
 # =========================================================================== shape arguments
 for id, extra, names in [
         ("tension-no-equals", ["--tension", "T1"], "--tension"),
@@ -831,6 +857,47 @@ case("info-positional", ["info", "robot.toml"], {}, "robot.toml")
 case("demo-output-file", ["demo", "-o", "afile"], {"afile": "x"}, "afile")
 case("demo-output-not-empty", ["demo", "-o", "full"], {"full": None, "full/x.txt": "x"},
      "full")
+
+# =========================================================================== sense
+SENSE_HEAD = ("run,waypoint,joint,phase,sample,t_s,mag_x_ut,mag_y_ut,mag_z_ut,acc_x_ms2,"
+              "acc_y_ms2,acc_z_ms2\n")
+SENSE_OK = (SENSE_HEAD + "1,1,1,off,1,0.5,10.0,20.0,-50.0,0.0,0.0,-9.81\n"
+            "1,1,1,on,1,0.6,10.0,20.0,-150.0,0.0,0.0,-9.81\n")
+for id, text, names in [
+        ("nan", SENSE_OK.replace("-150.0", "nan"), r"s\.csv, line 3, column 'mag_z_ut'"),
+        ("saturated", SENSE_OK.replace("-150.0", "-4900.0"), r"line 3.*saturated"),
+        ("no-off", SENSE_HEAD + "1,1,1,on,1,0.6,10.0,20.0,-150.0,0.0,0.0,-9.81\n",
+         "run 1, waypoint 1, joint 1 has no 'off' phase"),
+        ("phase", SENSE_OK.replace(",on,", ",ON,"), "column 'phase'"),
+        ("joint-0", SENSE_OK.replace("1,1,1,", "1,1,0,"), "column 'joint'"),
+        ("header", SENSE_OK.replace("t_s", "time_s"), r"s\.csv, line 1: missing column"),
+        ("too-few", SENSE_OK, "at least 8 waypoints"),
+        ("not-utf8", SENSE_OK.encode() + b"\xff\n", r"s\.csv")]:
+    case(f"sense-fit-{id}", ["sense", "fit", "s.csv", "-o", "m.json"], {"s.csv": text}, names)
+case("sense-fit-missing", ["sense", "fit", "none.csv", "-o", "m.json"], {}, "none.csv")
+case("sense-fit-output-exists", ["sense", "fit", "s.csv", "-o", "m.json"],
+     {"s.csv": SENSE_OK, "m.json": "{}"}, "m.json")
+case("sense-fit-bad-sensing", ["sense", "fit", "s.csv", "--robot", "r.toml", "-o", "m.json"],
+     {"s.csv": SENSE_OK, "r.toml": R + "\n[sensing]\ncoil_turns = 0\n"},
+     r"r\.toml: coil_turns in \[sensing\]")
+for id, text, names in [("not-json", "x", r"m\.json.*not valid JSON"),
+                        ("not-a-model", "{}", r"m\.json: not a sensing model"),
+                        ("version", '{"format": "modten-sensing-model", "version": 9}',
+                         r"m\.json: model version 9")]:
+    case(f"sense-estimate-{id}", ["sense", "estimate", "m.json", "s.csv", "-o", "e.csv"],
+         {"m.json": text, "s.csv": SENSE_OK}, names)
+for id, text, names in [
+        ("sensing-scalar", sub(R, 'name = "tri"', 'name = "tri"\nsensing = 5'),
+         r"r\.toml: sensing: expected a table"),
+        ("sensing-unknown", R + "\n[sensing]\ncoil_diameter_mm = 19.0\n",
+         r"unknown key 'coil_diameter_mm' in \[sensing\]"),
+        ("sensing-axes", R + "\n[sensing]\nsensor_axes = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]\n",
+         "sensor_axes"),
+        ("sensing-current", R + "\n[sensing]\ncoil_current_a = -0.5\n", "coil_current_a")]:
+    case(f"sense-simulate-{id}", ["sense", "simulate", "r.toml", "-o", "sim"],
+         {"r.toml": text}, names)
+    case(f"sense-schedule-{id}", ["sense", "schedule", "r.toml"], {"r.toml": text}, names)
+
 
 # =========================================================================== the harness
 def _snapshot(folder: Path) -> dict:

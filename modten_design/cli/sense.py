@@ -84,6 +84,12 @@ def run_fit(args):
     check_writable(args.output, args.force, "-o")
     if args.onnx:
         check_writable(args.onnx, args.force, "--onnx")
+        try:
+            import onnx  # noqa: F401
+        except ImportError:
+            from ..errors import ParameterError
+            raise ParameterError("--onnx: ONNX export needs the onnx package, which is not "
+                                 "installed (pip install onnx)") from None
     spec = _spec(args.robot)
     train = read_samples(args.train, mag_range=spec.mag_range)
     cal = read_samples(args.cal, mag_range=spec.mag_range) if args.cal else None
