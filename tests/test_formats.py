@@ -104,9 +104,14 @@ def _joint_set_keys():
             "jointset.report": set(report.to_dict())}
 
 
+def _parts_keys():
+    from modten_design.design import assembly
+    return {"parts.part": assembly._PART_KEYS}
+
+
 READERS = {"robot": _robot_keys, "task": _task_keys, "law": _law_keys,
            "tables": _table_keys, "measurements": _measurement_keys,
-           "joint set": _joint_set_keys}
+           "joint set": _joint_set_keys, "parts": _parts_keys}
 
 
 @pytest.mark.parametrize("group", list(READERS))

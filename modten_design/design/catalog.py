@@ -239,6 +239,8 @@ def round_to_catalog(problem, cand, nlp, search):
     local_ok = False
     if discrete == "auto":
         local_ok = problem.evaluate(nlp.G, best[1], best_free).success
+    if o.robust in ("yield", "quantile") and discrete == "auto":
+        local_ok = True     # the sampled robust stage follows: bonmin's minutes buy no yield
     if discrete in ("bonmin", "both") or (discrete == "auto" and not local_ok):
         say("catalog: bonmin (MINLP)")
         t0 = time.perf_counter()

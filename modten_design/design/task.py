@@ -10,8 +10,10 @@ last module).  A task file::
     tolerance_mm = 0.5                # a length target is met within it
     direction_tolerance_deg = 1.0
     print_tolerance_mm = 0.1          # ±, for the tolerance report and the robust option
-    monte_carlo = 0                   # forward-solved samples in the tolerance report
-    robust = "expected"               # or "worst"; omit for the nominal design
+    monte_carlo = 0                   # forward-solved prints in the tolerance and yield reports
+    robust = "yield"                  # or "quantile", "expected", "worst"; omit: nominal
+    robust_quantile_percent = 90      # the quantile robust = "quantile" minimises
+    target_yield_percent = 90         # asked yield: below it the design is NOT MET
     robust_samples = 4
     discrete = "auto"                 # catalogs: "auto" (default), "local", "bonmin", "both"
     seed = 0
@@ -70,7 +72,8 @@ __all__ = ["Task", "load_task", "task_from_dict", "design_task", "tensions_task"
 _TOP = {"robot", "name", "description", "design", "limits", "manufacturing", "case", "target",
         "stiffness"}
 _DESIGN = {"tolerance_mm", "direction_tolerance_deg", "print_tolerance_mm", "monte_carlo",
-           "robust", "robust_samples", "discrete", "seed", "max_iter", "init_mm"}
+           "robust", "robust_samples", "discrete", "seed", "max_iter", "init_mm",
+           "robust_quantile_percent", "target_yield_percent"}
 _LIMITS = {"tension_n", "bend_deg"}
 _STIFFNESS = {"law_file", "kind"}
 _MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections", "segment_lengths_mm",
@@ -291,10 +294,19 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
         opts["init"] = np.array([_num(x, "init_mm", "[design]", source, positive=True)
                                  for x in v]) * MM
     if "robust" in des:
-        if des["robust"] not in ("expected", "worst"):
-            raise ParameterError(f"{source}: robust in [design] must be \"expected\" or "
-                                 f"\"worst\", got {des['robust']!r}")
+        if des["robust"] not in ("yield", "quantile", "expected", "worst"):
+            raise ParameterError(f"{source}: robust in [design] must be \"yield\", "
+                                 f"\"quantile\", \"expected\" or \"worst\", got "
+                                 f"{des['robust']!r}")
         opts["robust"] = des["robust"]
+    for key, opt in (("robust_quantile_percent", "robust_quantile"),
+                     ("target_yield_percent", "target_yield")):
+        if key in des:
+            v = _num(des[key], key, "[design]", source, positive=True)
+            if not v < 100:
+                raise ParameterError(f"{source}: {key} in [design] must be a percentage "
+                                     f"between 0 and 100, got {v:g}")
+            opts[opt] = v / 100
     if "discrete" in des:
         if des["discrete"] not in ("auto", "local", "bonmin", "both"):
             raise ParameterError(f"{source}: discrete in [design] must be \"local\", "

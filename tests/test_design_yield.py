@@ -1,0 +1,205 @@
+"""Yield under print tolerance, the sampled robust design, honest infeasibility and selective
+assembly, on a task whose robust optimum is known: two joints bent by one tendon whose
+tension is free, the tip's direction the only target.
+
+Each joint bends by θ_i with k_i θ_i = T m(θ_i) (the tendon's moment arm at a joint depends
+on that joint's angle only), so the tip turns by Φ = θ₁ + θ₂ for any necks once T is chosen:
+a one-parameter family of exact nominal designs.  A print error δ_i of a neck changes the
+turn by ∂Φ/∂d_i δ_i ≈ −θ_i (k'/k) δ_i = −b θ_i δ_i / d_i for the power law k = a d^b.  Its
+variance ∝ Σ (θ_i/d_i)² ≥ Σ θ_i² / d_max² ≥ Φ² / (2 d_max²) (d_i ≤ d_max and θ₁ + θ₂ = Φ),
+with equality only for d₁ = d₂ = d_max: the robust optimum is both necks at the top of the
+range (the tension raised to keep Φ), whatever the nominal design starts from.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from modten_design.design import design_necks
+from modten_design.design.assembly import MeasuredPart, assign_parts, load_parts
+from modten_design.design.yields import print_offsets, wilson_interval
+from modten_design.errors import ParameterError
+from modten_design.inverse import DirectionTarget, LoadCase
+from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
+from modten_design.stiffness import StiffnessLaw
+from modten_design.units import DEG, MM
+
+LAW = StiffnessLaw("power", (0.347, 1.6), (3.0 * MM, 7.0 * MM))
+PHI = 40 * DEG
+
+
+def two_joints(necks_mm=(5.0, 5.0)):
+    mods = tuple(Module(JointSpec(0.024, neck_diameter=d * MM), SegmentSpec(0.035, 0.03, 0.016))
+                 for d in necks_mm)
+    return Robot("two", mods, (Tendon("T1", 0.011, 0.0, 1),), stiffness_law=LAW,
+                 gravity=(0, 0, 0))
+
+
+CASE = LoadCase("bend", free_tensions={"T1": (0.01, 20.0)}, gravity=False,
+                targets=(DirectionTarget(1, (math.sin(PHI), 0.0, math.cos(PHI)), name="tip"),))
+OPTS = dict(direction_tolerance=0.5 * DEG, monte_carlo=100)
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return design_necks(two_joints(), [CASE], **OPTS)
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson_interval(8, 100)
+    assert lo == pytest.approx(0.0411, abs=5e-4) and hi == pytest.approx(0.1500, abs=5e-4)
+    assert wilson_interval(0, 50)[0] == 0.0
+    assert wilson_interval(50, 50)[1] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_yield_report_in_every_design(nominal):
+    y = nominal.yield_report
+    assert nominal.success and y is not None and y.samples == 100
+    lo, hi = y.interval
+    assert lo <= y.yield_rate <= hi
+    # the first-order model and the forward-solved prints agree within sampling error
+    assert abs(y.linear_yield - y.yield_rate) < 0.12
+    # the error reached at 90 % yield is the 90th percentile of the printed errors
+    np.testing.assert_allclose(y.p90, np.percentile(y.errors, 90, axis=0), rtol=1e-12)
+    # both necks drive the tip's error, the more bent (softer) one more (here equal)
+    assert {i for i, _ in y.drivers[0]} == {0, 1}
+    # re-tuning the one free tension puts every print back on the one target
+    assert y.retune_yield == pytest.approx(1.0)
+    js = nominal.to_dict()["yield"]
+    assert js["samples"] == 100 and js["yield_ci95"][0] <= js["yield"] <= js["yield_ci95"][1]
+    assert js["targets"][0]["at_90_percent_yield"] == pytest.approx(y.p90[0] / DEG)
+    assert "yield" in y.table() and "CI" in y.table()
+
+
+def test_the_first_order_yield_matches_the_analytic_one(nominal):
+    # equal necks: both joints turn the tip alike, ΔΦ = c (δ₁ + δ₂); uniform δ_i in ±δ give
+    # a triangular sum, so the yield is P(|δ₁ + δ₂| <= tol / c) = 1 − (1 − s/2δ)², s = tol/c
+    y = nominal.yield_report
+    assert np.allclose(nominal.necks, nominal.necks[0])
+    delta = 0.1 * MM
+    c = y.sensitivity[0] * math.sqrt(3) / delta        # |∂Φ/∂d_i|, rad/m, per joint
+    np.testing.assert_allclose(c[0], c[1], rtol=1e-6)
+    # small-angle theory: c = b θ / d with θ = Φ/2; the tendon (its moment arm changes with
+    # the bend) softens the joints: 15 % more at 20° per joint
+    assert c[0] == pytest.approx(1.6 * (PHI / 2) / nominal.necks[0], rel=0.2)
+    assert c[0] > 1.6 * (PHI / 2) / nominal.necks[0]
+    s = 0.5 * DEG / c[0]
+    analytic = 1 - (1 - s / (2 * delta)) ** 2 if s < 2 * delta else 1.0
+    # 4000 first-order samples: binomial standard error ~0.008
+    assert y.linear_yield == pytest.approx(analytic, abs=0.03)
+
+
+@pytest.mark.parametrize("measure", ["quantile", "yield"])
+def test_robust_design_finds_the_known_optimum(nominal, measure):
+    assert nominal.necks_mm.max() < 6.0           # the nominal design is not the optimum
+    d = design_necks(two_joints(), [CASE], robust=measure, **OPTS)
+    assert d.success, d.message
+    np.testing.assert_allclose(d.necks_mm, [7.0, 7.0], atol=0.06)
+    assert d.free_tensions["bend"]["T1"] > nominal.free_tensions["bend"]["T1"]
+    # the sampled check used the same prints for both: never worse, here better
+    info = d.stats.robust_search
+    assert info["kept"] and info["robust_measure"] < info["nominal_measure"]
+    assert np.all(d.yield_report.p95 <= nominal.yield_report.p95 + 1e-12)
+    assert d.yield_report.yield_rate > nominal.yield_report.yield_rate
+    assert any(s.startswith(f"robust stage ({measure})") for s in d.stats.stages)
+
+
+def test_robust_falls_back_to_nominal_when_it_cannot_help():
+    # the necks are pinned at one value: nothing to gain, the nominal design is returned
+    d = design_necks(two_joints(), [CASE], robust="quantile", neck_range=(5 * MM, 5.05 * MM),
+                     **OPTS)
+    assert d.success
+    words = [s for s in d.stats.stages if s.startswith("robust stage")][0]
+    assert "kept" in words or "nominal design is returned" in words
+    assert d.yield_report is not None
+
+
+def test_asked_yield_out_of_reach_is_reported_with_numbers_and_levers():
+    d = design_necks(two_joints(), [CASE], target_yield=0.99, **OPTS)
+    assert not d.success
+    y = d.yield_report
+    assert y.yield_rate < 0.99
+    msg = d.message
+    assert "below the asked 99 %" in msg and "95 % CI" in msg
+    assert "at 90 % yield the targets hold to bend/tip" in msg
+    assert "a print tolerance of ±" in msg and "re-tune bend/T1" in msg
+    assert "measure and sort the necks" in msg
+    # the asked print tolerance really gives the asked yield on the first-order model
+    lever = [lv for lv in y.levers if lv.startswith("a print tolerance")][0]
+    need = float(lever.split("±")[1].split(" mm")[0]) * MM
+    assert 0 < need < 0.1 * MM
+    # an asked yield the design reaches is a success
+    ok = design_necks(two_joints(), [CASE], target_yield=0.05, **OPTS)
+    assert ok.success and ok.yield_report.success
+
+
+def test_print_offsets_are_common_random_numbers():
+    a, b = print_offsets(3, 50, 1e-4, seed=4), print_offsets(3, 50, 1e-4, seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert np.all(np.abs(a) <= 1e-4)
+
+
+# =========================================================================== selective assembly
+def synthetic_parts(design, per_module=3, spread=0.1 * MM, seed=1):
+    rng = np.random.default_rng(seed)
+    parts = []
+    for k in range(per_module):
+        for i, d in enumerate(design.necks):
+            parts.append(MeasuredPart(f"M{i + 1}-{k + 1}", neck=d + rng.uniform(-spread, spread)))
+    return parts
+
+
+def test_selective_assembly_beats_a_random_assignment(nominal):
+    parts = synthetic_parts(nominal)
+    a = assign_parts(nominal.robot, [CASE], parts, free_tensions=nominal.free_tensions,
+                     direction_tolerance=0.5 * DEG)
+    assert len(a.parts) == 2 and len(a.spares) == len(parts) - 2
+    # the best pair: the tip error is b Φ/(2d) |δ₁ + δ₂|: the chosen offsets cancel
+    off = a.necks - nominal.necks
+    dp = np.array([p.neck for p in parts]) - nominal.necks[0]
+    best = min(abs(x + y) for i, x in enumerate(dp) for j, y in enumerate(dp) if i != j)
+    assert abs(off.sum()) <= best + 2e-6 * MM
+    # forward-solved: far better than the parts in file order and than the random mean
+    assert a.objective < a.naive_objective
+    assert a.expected_after < 0.1 * a.expected_random
+    # the first-order expectation of the assignment is what the forward solve gives
+    assert a.objective == pytest.approx(a.expected_after, rel=0.2, abs=1e-3)
+    rng = np.random.default_rng(9)
+    from modten_design.inverse.cases import prepare_case
+    from modten_design.inverse.evaluate import ForwardCheck
+    chk = ForwardCheck(nominal.robot, [prepare_case(nominal.robot, CASE)], 0.5 * MM,
+                       0.5 * DEG, nominal.bend_limit)
+    rand = [chk.at(np.array([parts[i].neck for i in rng.choice(len(parts), 2, replace=False)]),
+                   nominal.free_tensions).objective for _ in range(40)]
+    # the random mean on forward solves matches the first-order expectation, and the
+    # assignment beats it by the predicted factor
+    assert np.mean(rand) == pytest.approx(a.expected_random, rel=0.35)
+    assert a.objective < 0.1 * np.mean(rand)
+    assert "file order" in a.table() and a.to_dict()["assignment"][0]["module"] == 1
+
+
+def test_parts_of_a_type_stay_on_modules_of_that_type(nominal):
+    design = nominal.robot.with_necks([6.0 * MM, 4.0 * MM])
+    parts = [MeasuredPart("a", neck=6.05 * MM, type=0), MeasuredPart("b", neck=3.95 * MM, type=1),
+             MeasuredPart("c", neck=4.02 * MM, type=1)]
+    a = assign_parts(design, [CASE], parts, free_tensions=nominal.free_tensions,
+                     type_choice=[0, 1])
+    assert a.parts[0] == "a" and a.parts[1] in ("b", "c")
+    with pytest.raises(ParameterError, match="no part fits module 1"):
+        assign_parts(design, [CASE], parts[1:], free_tensions=nominal.free_tensions,
+                     type_choice=[0, 1])
+
+
+def test_parts_file(tmp_path, nominal):
+    f = tmp_path / "parts.toml"
+    f.write_text('[[part]]\nid = "A"\nneck_mm = 5.02\ntype = 1\n\n'
+                 '[[part]]\nid = "B"\nk_nmm_per_deg = 4.1\n')
+    parts = load_parts(f)
+    assert parts[0].neck == pytest.approx(5.02 * MM) and parts[0].type == 0
+    assert parts[1].stiffness > 0 and parts[1].neck is None
+    # a measured stiffness counts as the neck the law gives it
+    k = LAW.stiffness(5.3 * MM)
+    assert MeasuredPart("k", stiffness=k).effective_neck(LAW) == pytest.approx(5.3 * MM)
+    f.write_text('[[part]]\nid = "A"\n')
+    with pytest.raises(ParameterError, match="neck_mm.*k_nmm_per_deg"):
+        load_parts(f)
