@@ -30,8 +30,9 @@ def make_robot(k, seg=0.035, radius=0.011, angles=(0.0, 120.0, 240.0), gravity=(
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    prev = auto.configure(cache_dir=str(tmp_path_factory.mktemp("hot_cg")))
+def cache():
+    """The user's library cache: a second run finds the libraries of these structures."""
+    prev = auto.configure(cache_dir=None)
     yield
     auto.configure(**prev)
 
@@ -50,10 +51,13 @@ def test_hot_path_matches_solve_shape(cache, n, k, seg, radius, gravity, loads):
     model = EquilibriumModel(robot)
     assert model.compiled
     data = model.make_data()
+    ref = None
     for t in loads:                  # one warm chain: each solve from the previous one
         model.solve(data, t)
+        # the same chain on solve_shape (standing under gravity a robot may have several
+        # equilibria: a warm start follows its branch)
         ref = solve_shape(robot, tensions=dict(zip(robot.tendon_names, t)), compiled=False,
-                          planar=False, tol=1e-13)
+                          planar=False, tol=1e-13, q0=ref)
         assert data.residual <= 1e-10
         # the same equilibrium: a residual of 1e-10 N·m moves a joint by ~tol / k
         np.testing.assert_allclose(data.tip, ref.tip, rtol=0, atol=1e-9)

@@ -22,9 +22,13 @@ pytestmark = pytest.mark.skipif(shutil.which(os.environ.get("CC") or "gcc") is N
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """A private library cache for this module; the auto records forgotten after."""
-    folder = tmp_path_factory.mktemp("native")
+def cache():
+    """The user's library cache (a second run of the suite finds the libraries built: the
+    compiler is tested where a fresh folder matters, test_autocompile); the auto records
+    forgotten before and after."""
+    from modten_design.codegen import default_codegen_dir
+    folder = default_codegen_dir()
+    os.makedirs(folder, mode=0o700, exist_ok=True)
     prev = auto.configure(reset=True, cache_dir=str(folder))
     yield str(folder)
     auto.configure(reset=True, **prev)
