@@ -19,7 +19,8 @@ from .field import coil_field_at
 from .hardware import SensingSpec
 from .joint import NOMINAL, coil_axis, coordinates_of, sensor_pose
 
-__all__ = ["Kinematics", "RobotShape", "chain_shape", "robot_fields", "coil_contributions"]
+__all__ = ["Kinematics", "RobotShape", "chain_shape", "robot_fields", "coil_contributions",
+           "StaticsResidual", "statics_residual"]
 
 
 class Kinematics:
@@ -161,3 +162,62 @@ def chain_shape(kin: Kinematics, theta, lam, cov=None) -> RobotShape:
             var += np.einsum("mpia,mab,mpib->mp", J, cov[:, j], J)
         sigma = np.sqrt(var)
     return RobotShape(theta, lam, piv, tip, sigma)
+
+
+@dataclass(frozen=True)
+class StaticsResidual:
+    """Sensed shapes against the statics prediction for the commanded tensions (SI).
+
+    Attributes
+    ----------
+    tip_distance : ndarray, shape (m,)
+        |sensed tip − predicted tip|, m.
+    z : ndarray, shape (m,)
+        That distance over the sensed tip's 1-σ (NaN without uncertainties).
+    direction_difference : ndarray, shape (m, n)
+        Angle between each sensed and predicted joint direction, rad.
+    flagged : ndarray of bool, shape (m,)
+        ``z > threshold``: contact or an external load the statics model does not have.
+    converged : ndarray of bool, shape (m,)
+        The statics solves.
+    """
+
+    tip_distance: np.ndarray
+    z: np.ndarray
+    direction_difference: np.ndarray
+    flagged: np.ndarray
+    converged: np.ndarray
+
+    def __repr__(self):
+        return (f"StaticsResidual({self.tip_distance.size} poses, {int(self.flagged.sum())} "
+                f"flagged, median tip distance {np.median(self.tip_distance) * 1e3:.1f} mm)")
+
+
+def statics_residual(robot, shape: RobotShape, tensions, *, threshold: float = 3.0
+                     ) -> StaticsResidual:
+    """Compare sensed shapes with the statics solver's for the commanded tensions.
+
+    Parameters
+    ----------
+    robot : Robot
+    shape : RobotShape
+        Sensed shapes (with ``sigma`` from the joint covariances for the z-scores).
+    tensions : sequence of dict, length m
+        Tendon name -> N per pose, as commanded.
+    threshold : float
+        z-score above which a pose is flagged.
+    """
+    from ..conventions import direction
+    from ..statics import solve_shapes
+    tensions = list(tensions)
+    if len(tensions) != shape.tip.shape[0]:
+        raise ParameterError(f"tensions must give one case per sensed pose "
+                             f"({shape.tip.shape[0]}), got {len(tensions)}")
+    batch = solve_shapes(robot, tensions, compiled=False)
+    tip = np.asarray(batch.tip, float)
+    dist = np.linalg.norm(shape.tip - tip, axis=1)
+    z = dist / shape.sigma[:, -1]
+    c = np.clip(np.sum(direction(shape.theta, shape.lam)
+                       * direction(np.asarray(batch.theta), np.asarray(batch.lam)), -1), -1, 1)
+    conv = np.asarray(batch.converged, bool)
+    return StaticsResidual(dist, z, np.arccos(c), np.nan_to_num(z, nan=0.0) > threshold, conv)

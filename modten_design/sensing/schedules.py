@@ -27,7 +27,7 @@ from .chain import Kinematics, coil_contributions
 from .hardware import SensingSpec
 
 __all__ = ["Schedule", "schedule", "SCHEDULES", "schedule_period", "estimate_schedule",
-           "simulate_schedule"]
+           "simulate_schedule", "own_coil_fields"]
 
 SCHEDULES = ("one-at-a-time", "all-on", "staggered-2", "staggered-3")
 
@@ -85,8 +85,24 @@ def simulate_schedule(spec: SensingSpec, units, kin: Kinematics, q, sched: Sched
     return f + rng.normal(0, noise * np.sqrt(2.0 / samples), f.shape)
 
 
+def own_coil_fields(spec: SensingSpec, units, kin: Kinematics, *, noise: float = 0.3e-6,
+                    samples: int = 100, seed=0) -> np.ndarray:
+    """Each sensor's reading of its own segment's coil (coil j + 1 at sensor j), measured:
+    it does not depend on the shape, so one long reading with only that coil on (or the
+    sensor read along in the one-at-a-time schedule) gives it once.  Simulated here from
+    the true ``units`` with ``samples`` averaged samples (T, shape (n, 3); row n − 1 is 0:
+    the last segment carries no joint's coil)."""
+    rng = np.random.default_rng(seed)
+    n = kin.n
+    c = coil_contributions(kin, spec, units, np.zeros((1, n, 2)))[0]
+    own = np.zeros((n, 3))
+    for j in range(n - 1):
+        own[j] = c[j, j + 1] + rng.normal(0, noise * np.sqrt(2.0 / samples), 3)
+    return own
+
+
 def estimate_schedule(estimator, kin: Kinematics, fields, sched: Schedule, *,
-                      iterations: int = 4):
+                      own=None, iterations: int = 4):
     """Joint angles of whole-robot readings under ``sched`` (the joint solve).
 
     Parameters
@@ -95,6 +111,11 @@ def estimate_schedule(estimator, kin: Kinematics, fields, sched: Schedule, *,
         Its units (joints 1..n) also predict the other coils' fields.
     fields : ndarray, shape (m, n, 3)
         Debiased readings, T.
+    own : ndarray, shape (n, 3), optional
+        Measured fields of each sensor's own segment's coil (:func:`own_coil_fields`),
+        subtracted as measured where that coil is on with the sensor's: a few hundred µT,
+        which the calibrated model predicts only to ~1 % (a 1° coil tilt is 6 µT, a joint
+        error of several degrees).  Without it the model's prediction is used.
 
     Returns
     -------
@@ -110,14 +131,21 @@ def estimate_schedule(estimator, kin: Kinematics, fields, sched: Schedule, *,
     others = on.copy()
     others[np.arange(n), np.arange(n)] = 0.0
     joints = np.tile(np.arange(1, n + 1), m)
+    measured = np.zeros((n, 3))
+    if own is not None:
+        own = np.asarray(own, float)
+        for j in range(n - 1):
+            if others[j, j + 1]:
+                measured[j] = own[j]
+                others[j, j + 1] = 0.0
     q = np.zeros((m, n, 2))
     est = None
     for it in range(iterations if others.any() else 1):
         if it:
             c = coil_contributions(kin, estimator.spec, units, q)
-            corrected = f - np.einsum("mjci,jc->mji", c, others)
+            corrected = f - measured - np.einsum("mjci,jc->mji", c, others)
         else:
-            corrected = f - _fixed_part(kin, estimator.spec, units, others, m)
+            corrected = f - measured - _fixed_part(kin, estimator.spec, units, others, m)
         est = estimator.estimate(corrected.reshape(-1, 3), joints)
         q = est.q.reshape(m, n, 2)
     return q, est
