@@ -788,6 +788,16 @@ case("fea-sweep-step-deg-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg
 case("fea-sweep-max-angle-as-typed", ["fea", "sweep", "--necks", "4", "--step-deg", "1e-9",
                                       "-o", "fo"], {},
      r"--max-angle-deg / --step-deg gives .* \(raise --step-deg\)")
+for id, extra, names in [
+        ("material-folder", ["--material", "adir"], r"--material adir is a folder"),
+        ("material-device", ["--material", "/dev/zero"], r"--material /dev/zero is not a "
+                                                          r"regular file"),
+        ("tendon-radius-huge", ["--bc", "tendon", "--tendon-radius-mm", "1e300"],
+         r"--tendon-radius-mm must be > 0 and <= 1000"),
+        ("preload-huge", ["--bc", "tendon", "--preload-n", "1e300"], r"--preload-n .* <= 10000"),
+        ("centre-far", ["--centre-mm", "1e300,0"], r"--centre-mm .* within \+-1000 mm")]:
+    case(f"fea-sweep-{id}", ["fea", "sweep", "--necks", "4", "-o", "fo", *extra],
+         {"adir": None}, names)
 case("fea-sweep-step-not-whole", ["fea", "sweep", "--necks", "4", "--step-deg", "7", "-o",
                                   "fo"], {}, r"--max-angle-deg must be a whole number .* "
                                              r"--step-deg")

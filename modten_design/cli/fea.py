@@ -33,6 +33,10 @@ def _material(text: str, model: str, poisson: float):
         return MATERIALS[text], None
     p = Path(text)
     if p.suffix.lower() in (".csv", ".txt", ".tsv") or p.exists():
+        if p.is_dir():
+            raise ParameterError(f"--material {p} is a folder, not a uniaxial CSV file")
+        if p.exists() and not p.is_file():
+            raise ParameterError(f"--material {p} is not a regular file")
         if not p.is_file():
             raise ParameterError(f"--material file {p} does not exist")
         from ..fea import fit_uniaxial_csv

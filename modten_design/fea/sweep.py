@@ -268,17 +268,25 @@ def sweep(necks_mm, output, *, quality="fine", bc: str = "pivot", centre_mm=None
     joints = [reference_joint(n, **geometry) for n in necks]   # validates every geometry
     centre = None
     if centre_mm is not None:
-        c = np.asarray(centre_mm, dtype=float).ravel()
-        if c.shape != (2,) or not np.all(np.isfinite(c)):
-            raise ParameterError(f"centre_mm must be 2 numbers (x, z) in mm, got {centre_mm!r}")
+        try:
+            c = np.asarray(centre_mm, dtype=float).ravel()
+        except (TypeError, ValueError):
+            c = np.array([])
+        if c.shape != (2,) or not np.all(np.isfinite(c)) or np.any(np.abs(c) > 1000.0):
+            raise ParameterError(f"centre_mm must be 2 numbers (x, z) in mm within +-1000 mm "
+                                 f"of the fixed face (a joint is a few cm), got {centre_mm!r}")
         centre = tuple(float(x) * MM for x in c)
     rotation_centre(bc, joints[0].length, centre)
     if bc == "tendon":
-        for name, v, low in (("tendon_radius_mm", tendon_radius_mm, 0.0),
-                             ("preload_n", preload_n, None)):
-            if not (math.isfinite(v) and (v > low if low is not None else v >= 0)):
+        # bounds: a robot wider than 2 m (as segment_radius_mm of a robot file); a preload
+        # forty times what tears the widest neck of the law's range across its layers
+        # (6.4 MPa x pi (3.5 mm)^2 = 250 N, UltiMaker TPU 95A data sheet)
+        for name, v, low, top in (("tendon_radius_mm", tendon_radius_mm, 0.0, 1000.0),
+                                  ("preload_n", preload_n, None, 1e4)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v)
+                    and (v > low if low is not None else v >= 0) and v <= top):
                 raise ParameterError(f"{name} must be {'> 0' if low is not None else '>= 0'}"
-                                     f", got {v!r}")
+                                     f" and <= {top:g}, got {v!r}")
     model = material_model(material)
     out = Path(output)
     if out.exists() and not out.is_dir():
