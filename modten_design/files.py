@@ -20,11 +20,9 @@ is missing or disagrees with its files.
 from __future__ import annotations
 
 import contextvars
-import hashlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 from .errors import DataError, OutputError, OutputExistsError
@@ -127,6 +125,7 @@ def _stage(path: Path, data) -> str:
     """Write ``data`` to a hidden temporary file beside ``path``; return its name."""
     if isinstance(data, str):
         data = data.encode("utf-8")
+    import tempfile             # here: a command's --help need not load it
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         # mkstemp makes the file private (0600); give it the mode any new file would get
@@ -207,6 +206,7 @@ def _remove_folders(folders) -> None:
 
 
 def _digest(data: bytes) -> str:
+    import hashlib
     return hashlib.sha256(data).hexdigest()
 
 

@@ -8,7 +8,6 @@ import argparse
 import contextlib
 import importlib
 import io
-import pkgutil
 import sys
 from pathlib import Path
 
@@ -34,13 +33,25 @@ def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"modten_design {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for info in sorted(pkgutil.iter_modules([str(Path(__file__).parent)]),
-                       key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__package__}.{info.name}")
+    for name in _command_modules():
+        module = importlib.import_module(f"{__package__}.{name}")
         module.register(sub)
     return parser
+
+
+def _command_modules() -> list:
+    """The subcommand modules of this package (``NAME.py`` or a package ``NAME/``; not
+    ``_NAME``), sorted; read from the folder, not by pkgutil, which imports inspect (a
+    tenth of what ``modten --help`` may take)."""
+    names = set()
+    for path in Path(__file__).parent.iterdir():
+        if path.name.startswith(("_", ".")):
+            continue
+        if path.suffix == ".py" and path.stem.isidentifier():
+            names.add(path.stem)
+        elif path.is_dir() and (path / "__init__.py").is_file():
+            names.add(path.name)
+    return sorted(names)
 
 
 def main(argv=None) -> int:
