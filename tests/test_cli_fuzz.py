@@ -614,6 +614,7 @@ for id, extra, names in [
         ("chord-tiny", ["--chord-tol", "1e-6"], "--chord-tol"),
         ("chord-zero", ["--chord-tol", "0"], "--chord-tol"),
         ("chord-nan", ["--chord-tol", "nan"], "--chord-tol"),
+        ("chord-huge", ["--chord-tol", "1e300"], "--chord-tol .* above the coarsest"),
         ("neck-negative", ["--neck", "-1"], "neck"),
         ("neck-zero", ["--neck", "0"], "neck"),
         ("neck-nan", ["--neck", "nan"], "neck"),

@@ -17,6 +17,9 @@ from ..units import DEG, MM
 from ._common import RawDefaultsFormatter, atomic_write, check_writable, lazy_help, \
     parse_assignments, print_json
 
+#: Coarsest chord tolerance, mm: a tenth of the narrowest neck of the law's range (3 mm).
+_MAX_CHORD_TOL_MM = 0.3
+
 # option name -> HourglassJoint field (all mm on the command line)
 _GEOMETRY_OPTIONS = {
     "end": "end_diameter", "length": "length", "bore": "bore_diameter",
@@ -149,6 +152,10 @@ def _mesh_kwargs(args) -> dict:
     if args.chord_tol < MIN_CHORD_TOL_MM:
         raise ParameterError(f"--chord-tol {args.chord_tol:g} mm is below the finest allowed, "
                              f"{MIN_CHORD_TOL_MM:g} mm (finer meshes take gigabytes)")
+    if args.chord_tol > _MAX_CHORD_TOL_MM:
+        raise ParameterError(f"--chord-tol {args.chord_tol:g} mm is above the coarsest allowed, "
+                             f"{_MAX_CHORD_TOL_MM:g} mm (facets that far off the surface make "
+                             "another joint: its neck is a few mm)")
     return dict(chord_tolerance=args.chord_tol * MM,
                 marking=not getattr(args, "no_marking", False))
 
