@@ -32,9 +32,9 @@ def fitted(tmp_path_factory):
     d = tmp_path_factory.mktemp("sense")
     spec = SensingSpec()
     units = draw_units(3, Nuisances(), np.random.default_rng(0))
-    cols, _ = simulate_rig(spec, units, [1], waypoints=40, samples=3, seed=1)
+    cols, _ = simulate_rig(spec, units, [1], waypoints=24, samples=3, seed=1)
     write_samples(d / "train.csv", *cols)
-    cols, _ = simulate_rig(spec, units, [1, 2, 3], waypoints=16, samples=3, seed=2)
+    cols, _ = simulate_rig(spec, units, [1, 2, 3], waypoints=12, samples=3, seed=2)
     write_samples(d / "cal.csv", *cols)
     robot = d / "two.toml"
     robot.write_text(TWO)
@@ -56,7 +56,7 @@ def test_fit_estimate_and_the_tips(fitted, capsys):
     assert main(["sense", "estimate", str(d / "model.json"), str(d / "cal.csv"), "-o",
                  str(out)]) == 0
     lines = out.read_text().splitlines()
-    assert lines[0] == "run,waypoint,joint,theta_deg,lambda_deg" and len(lines) == 1 + 48
+    assert lines[0] == "run,waypoint,joint,theta_deg,lambda_deg" and len(lines) == 1 + 36
     assert "wrote" in capsys.readouterr().out
 
 

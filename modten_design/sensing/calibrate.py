@@ -94,7 +94,7 @@ class UnitFit:
 
 
 def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
-             label_method: str = "exact", max_nfev: int = 200) -> UnitFit:
+             label_method: str = "exact", rig_tilt=None, max_nfev: int = 200) -> UnitFit:
     """Fit one unit pair's calibration from its rig wobble.
 
     Parameters
@@ -110,6 +110,11 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
         The joint (for messages and the result).
     label_method : {"exact", "published"}
         How the starting angles are read from gravity (the fit moves them).
+    rig_tilt : ndarray, shape (2,), optional
+        The rig's known rest tilt (rotation vector x, y), rad: held there (σ 0.05°) instead
+        of fitted.  :func:`~modten_design.sensing.model.fit_model` takes it from the mean of
+        every unit's first fit in the same rig: the rig's tilt trades against the coil's, and
+        one rig shared by many units pins it down.
 
     Raises
     ------
@@ -127,6 +132,10 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
     q0 = coordinates_of(th, la)
     g = float(np.median(np.linalg.norm(accel, axis=1)))
 
+    centre, priors = np.zeros(NU), PRIORS.copy()
+    if rig_tilt is not None:
+        centre[11:13] = np.asarray(rig_tilt, float)
+        priors[11:13] = 0.05 * DEG
     t = np.zeros(m) if t is None else np.asarray(t, float)
     span = max(float(np.ptp(t)), 1e-9)
     tau = (t - t.mean()) / span                  # −½ … ½ over the wobble
@@ -139,7 +148,7 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
         cal, q, ls = unpack(x)
         rm = (joint_field(spec, q, cal, gain=np.exp(ls)) - field) / SIGMA_FIELD
         ra = (joint_accel(spec, q, cal, g=g) - accel) / SIGMA_ACCEL
-        return np.concatenate([rm.ravel(), ra.ravel(), x[:NU] / PRIORS,
+        return np.concatenate([rm.ravel(), ra.ravel(), (x[:NU] - centre) / priors,
                                x[NU + 2 * m:NU + 3 * m] / SCALE_PRIOR, x[-1:] / DRIFT_PRIOR])
 
     n_res = 6 * m + NU + m + 1
@@ -157,8 +166,8 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
     for i in range(NU):
         sp[6 * m + i, i] = 1
     sp[n_res - 1, n_x - 1] = 1
-    x0 = np.concatenate([np.zeros(NU), q0.ravel(), np.zeros(m + 1)])
-    x_scale = np.concatenate([PRIORS, np.full(2 * m, 1 * DEG), np.full(m, SCALE_PRIOR),
+    x0 = np.concatenate([centre, q0.ravel(), np.zeros(m + 1)])
+    x_scale = np.concatenate([priors, np.full(2 * m, 1 * DEG), np.full(m, SCALE_PRIOR),
                               [DRIFT_PRIOR]])
     sol = least_squares(residuals, x0, jac_sparsity=sp.tocsr(), x_scale=x_scale,
                         max_nfev=max_nfev, xtol=1e-6, ftol=1e-6)

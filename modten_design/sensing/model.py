@@ -138,8 +138,8 @@ def _split(n: int, rng):
 
 
 def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *,
-              label_method: str = "exact", learned: bool = True, seed: int = 0,
-              **mlp_options) -> SensingModel:
+              label_method: str = "exact", learned: bool = True, rig_pass: bool = True,
+              seed: int = 0, **mlp_options) -> SensingModel:
     """Fit both estimators from rig sets.
 
     Parameters
@@ -154,32 +154,49 @@ def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *
         How gravity becomes labels.
     learned : bool
         Also train the MLP.
+    rig_pass : bool
+        With three or more units from the same rig, fit the rig's tilt once from all of them
+        and refit each unit with it (twice the work, about half the calibration error).
     """
     if label_method not in LABEL_METHODS:
         raise ParameterError(f"label_method must be one of {LABEL_METHODS}, got "
                              f"{label_method!r}")
     rng = np.random.default_rng(seed)
     sets = [train] + ([cal] if cal is not None else [])
-    units, fits, held = {}, {}, []
+    jobs = []                                      # (readings, joint, fit rows, held rows)
     for readings in sets:
         for j in readings.joints:
-            if j in units:
+            if j in {job[1] for job in jobs}:
                 continue
             sel = np.flatnonzero(readings.joint == j)
             fit_idx, hold_idx = _split(sel.size, rng)
-            r = readings.where(sel[fit_idx])
-            fit = fit_unit(spec, r.field, r.accel, r.t, joint=j, label_method=label_method)
-            if not fit.success:
-                raise DataError(f"joint {j}: the calibration did not converge ({fit.message})",
-                                path=readings.source)
-            units[j] = fit.unit
-            fits[str(j)] = {"label_shift_deg": round(fit.label_shift_deg, 3),
-                            "field_rms_ut": round(fit.rms_field * 1e6, 3),
-                            "mount_turn_sigma_deg": round(float(np.degrees(
-                                fit.sigma["mount_z"])), 2),
-                            "waypoints": int(fit_idx.size)}
-            if hold_idx.size:
-                held.append(readings.where(sel[hold_idx]))
+            jobs.append((readings, j, sel[fit_idx], sel[hold_idx]))
+    # one rig for all units: its tilt is the mean of the units' first fits (each alone
+    # trades it against its coil's tilt), then every unit is fitted again with it held
+    rig_tilt = None
+    if rig_pass and len(jobs) >= 3:
+        first = []
+        for rd, j, rows, _ in jobs:
+            r = rd.where(rows)
+            first.append(fit_unit(spec, r.field, r.accel, r.t, joint=j,
+                                  label_method=label_method).unit.rest_tilt)
+        rig_tilt = np.mean(first, axis=0)
+    units, fits, held = {}, {}, []
+    for readings, j, fit_rows, hold_rows in jobs:
+        r = readings.where(fit_rows)
+        fit = fit_unit(spec, r.field, r.accel, r.t, joint=j, label_method=label_method,
+                       rig_tilt=rig_tilt)
+        if not fit.success:
+            raise DataError(f"joint {j}: the calibration did not converge ({fit.message})",
+                            path=readings.source)
+        units[j] = fit.unit
+        fits[str(j)] = {"label_shift_deg": round(fit.label_shift_deg, 3),
+                        "field_rms_ut": round(fit.rms_field * 1e6, 3),
+                        "mount_turn_sigma_deg": round(float(np.degrees(
+                            fit.sigma["mount_z"])), 2),
+                        "waypoints": int(fit_rows.size)}
+        if hold_rows.size:
+            held.append(readings.where(hold_rows))
     generic = UnitCalibration(gain=float(np.exp(np.mean([np.log(u.gain)
                                                          for u in units.values()]))))
     physics = PhysicsEstimator(spec, units, generic)

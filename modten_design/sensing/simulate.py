@@ -62,6 +62,7 @@ class SimulatedUnits:
 def draw_units(n: int, nuisances: Nuisances, rng) -> SimulatedUnits:
     """Draw the imperfections of ``n`` joints' coil + board pairs."""
     units = []
+    rig = rng.normal(0.0, nuisances.rest_tilt, 2)      # one rig for every unit
     for _ in range(n):
         E = rng.normal(0.0, nuisances.soft_iron, (3, 3))
         units.append(UnitCalibration(
@@ -69,7 +70,7 @@ def draw_units(n: int, nuisances: Nuisances, rng) -> SimulatedUnits:
             coil_tilt=rng.normal(0.0, nuisances.coil_tilt, 2),
             mount=rng.normal(0.0, nuisances.mount, 3),
             soft_iron=np.eye(3) + 0.5 * (E + E.T),
-            rest_tilt=rng.normal(0.0, nuisances.rest_tilt, 2)))
+            rest_tilt=rig.copy()))
     return SimulatedUnits(tuple(units), rng.normal(0.0, nuisances.hard_iron, (n, 3)))
 
 
