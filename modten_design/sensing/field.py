@@ -15,7 +15,8 @@ the field is smooth in the radius outside the winding, so a Gauss–Legendre rul
 :data:`RADIAL_NODES` nodes converges to rounding (tested).  ``cel`` is Bulirsch's algorithm
 (Numer. Math. 13, 1969), vectorised with a fixed number of AGM steps.
 
-magpylib (the field's standard Python library) is the reference: :func:`magpylib_field`
+Sources: docs/references.md, "Magnetic sensing".  magpylib (the field's standard Python
+library) is the reference: :func:`magpylib_field`
 (imported on use; the ``sensing`` extra) and the tests agree with it to 1e-6 relative.
 """
 from __future__ import annotations

@@ -5,7 +5,8 @@ becomes a :class:`SensingSpec`, SI inside.  Defaults are the published ModTen ha
 is published (coil 12 mm tall, 19 mm diameter, 27 AWG; the rig's sensor axes; a 100 Hz
 magnetometer; ~20 ms settling; ~80 ms a joint) and stated assumptions where it is not (inner
 radius, turns, current, sensor placement, bus time).  The magnetometer's range and resolution
-are the ICM-20948's (AK09916: ±4,900 µT, 0.15 µT/LSB; ``docs/references.md``).
+are the ICM-20948's (AK09916: ±4,900 µT, 0.15 µT/LSB; docs/references.md,
+"Magnetic sensing").
 """
 from __future__ import annotations
 
