@@ -1,36 +1,30 @@
 """Calibrate the model from measured shapes: :func:`calibrate`.
 
-A weighted least-squares fit of model parameters (:mod:`.params`: stiffness
-scales, necks as built, tendon routing, capstan friction, tendon zero offsets and axial
-compliance, segment mass, base rotation) to measured poses (:mod:`.measurements`: joint
-angles and/or marker positions with their standard deviations).
+A weighted least-squares fit of model parameters (:mod:`.params`, :mod:`.pmap`: stiffness
+scales, necks as built, tendon routing, capstan friction, tendon zeros, pretensions and
+axial compliance, segment mass, the base frame and marker offsets) to measured poses
+(:mod:`.measurements`: joint angles and/or marker positions with their standard
+deviations).
 
-Calibration is the third user of the shared equilibrium-constrained inverse problem, after
-neck design and tension finding: every pose is a load case (:meth:`Pose.load_case`,
-prepared by :func:`~modten_design.inverse.cases.prepare_case` as theirs are), the decisions
-are model parameters mapped onto the model's parameter blocks (:func:`~.params.
-parameter_map`), and the objective compares the shapes with the measurements
-(:meth:`CalibrationProblem.residual_expressions`, one definition).  Two ways to solve it:
+``method="implicit"`` (default): the equilibria eliminated by batched, warm-started forward
+solves of all poses at once and their exact derivatives by the implicit function theorem
+(:mod:`.engine`), a bounded trust-region Gauss–Newton (scipy's ``least_squares``, ``trf``)
+on the parameters, coarse to fine on large sets (:mod:`.fit`).  ``method="nlp"``: the
+equilibria as constraints of the shared :class:`~modten_design.inverse.EquilibriumNLP`
+(:mod:`.nlp`), by IPOPT (families of the robot's parameter blocks only).  Either way the
+statistics come from the implicit Jacobian at the optimum.
 
-* ``method="implicit"`` (default): the equilibria eliminated by warm-started forward solves,
-  a bounded trust-region Gauss–Newton/Levenberg–Marquardt (scipy's ``least_squares``,
-  ``trf``) on the few parameters with the exact Jacobian ``J = ∂r/∂Y · dY/dθ + ∂r/∂θ``,
-  ``dq/dθ = −(∂E/∂z)⁻¹ ∂E/∂p ∂p/∂θ`` (:mod:`.problem`).  A calibration has 3–5
-  parameters against hundreds of equilibrium unknowns, so this leaves a tiny, well-scaled
-  problem; the forward solver's active set also handles tendons that go slack.
-* ``method="nlp"``: the equilibria as constraints of
-  :class:`~modten_design.inverse.EquilibriumNLP` with the parameters as a
-  :class:`~modten_design.inverse.ParameterBlock` (:mod:`.nlp`), by IPOPT.
-
-Either way the statistics below come from the implicit Jacobian at the optimum.
+Gauges: combinations the data cannot see (a section's common tendon zero = its
+pretension) are found in the Jacobian at the start, named and pinned by the documented
+rule of :mod:`.gauges`, so the remaining parameters are fitted and their standard errors
+mean something.  Priors (mean, sd) on any parameter add ((θ − mean)/sd)².
 
 Uncertainty: the covariance is (JᵀJ)⁻¹ of the residuals weighted by the stated standard
-deviations, inflated by the reduced χ² when that exceeds 1 (the data scatter more than
-stated).  Identifiability: the singular values of J with its columns normalised; a
+deviations (with the priors' and pins' rows), inflated by the reduced χ² when that exceeds
+1.  Identifiability: the singular values of that J with its columns normalised; a
 parameter with no effect, fewer measured values than parameters, or a condition number
 above :data:`CONDITION_LIMIT` makes ``identifiable=False`` and a warning naming the
-parameters in the weak directions; their standard errors are then infinite rather than a
-confident number.
+parameters in the weak directions.
 """
 from __future__ import annotations
 
@@ -43,7 +37,7 @@ from ..errors import ConvergenceError, ParameterError
 from ..units import DEG, MM
 from .measurements import MeasurementSet, check_measurements, load_measurements
 from .params import expand_fit
-from .problem import CalibrationProblem, PoseStats
+from .predict import FitRMSE, format_rmse  # noqa: F401  (FitRMSE is public here too)
 
 __all__ = ["Calibration", "FitRMSE", "calibrate", "CONDITION_LIMIT", "STRONG_CORRELATION",
            "METHODS"]
@@ -54,33 +48,6 @@ STRONG_CORRELATION = 0.99
 #: Largest condition number of the column-normalised Jacobian of an identifiable fit
 #: (1e4: a 1 % change of the data can move a weak combination of parameters by 100 %).
 CONDITION_LIMIT = 1e4
-
-
-@dataclass(frozen=True)
-class FitRMSE:
-    """Root-mean-square errors of predicted against measured shapes.
-
-    ``position`` m over the markers and, for poses with all joint angles, the pivots and tip
-    of the measured-angle chain (as ``modten compare``); ``angle`` rad, the angle between
-    predicted and measured joint directions; ``per_pose`` name -> (position, angle); NaN
-    where a pose has no such data.
-    """
-
-    position: float
-    angle: float
-    per_pose: dict
-
-    def __repr__(self) -> str:
-        return f"FitRMSE({_fmt_rmse(self.position, self.angle)})"
-
-
-def _fmt_rmse(pos, ang) -> str:
-    parts = []
-    if math.isfinite(pos):
-        parts.append(f"{pos / MM:.2f} mm")
-    if math.isfinite(ang):
-        parts.append(f"{ang / DEG:.2f}°")
-    return " / ".join(parts) or "n/a"
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,7 +73,16 @@ class Calibration:
         Of the column-normalised Jacobian, largest first.
     rmse_before, rmse_after : FitRMSE
     cv : FitRMSE or None
-        Leave-one-pose-out cross-validation: each pose predicted by a fit to the others.
+        Cross-validation: each pose predicted by a fit to the others (leave-one-out on
+        small sets, else K-fold, ``cv_folds``).
+    cv_folds : int
+        Folds of the cross-validation (0: none; the number of poses: leave-one-out).
+    gauges : tuple of Gauge
+        Combinations the data could not see, pinned (:mod:`.gauges`): each with its name
+        ("common zero of tendons T1–T3 = pretension of section 1") and rule.
+    validation : Prediction or None
+        The calibrated robot on a held-out set (``validate=``).
+    loss : str
     chi2_reduced : float
         Σ r² / (values − parameters) of the data residuals at the optimum (≈ 1 when the
         stated standard deviations are right and the model fits).
@@ -138,17 +114,16 @@ class Calibration:
     warnings: tuple = ()
     shapes_before: tuple = field(default=(), repr=False)
     shapes_after: tuple = field(default=(), repr=False)
+    cv_folds: int = 0
+    gauges: tuple = ()
+    validation: object = None
+    loss: str = "linear"
 
     @property
     def base_rotation(self):
-        """The fitted base rotation R (3, 3) (identity if not fitted): a point x of the base
-        frame is at R x in the measurement frame."""
-        from .params import base_rotation
-        ang = [0.0, 0.0, 0.0]
-        for p in self.parameters:
-            if p.group == "base_rotation":
-                ang[p.index] = self.values[p.name]
-        return base_rotation(ang)
+        """The fitted base rotation R (3, 3) (the robot file's if not fitted): a point x of
+        the base frame is at R x + t in the measurement frame."""
+        return self.robot.base_pose()[0]
 
     @property
     def names(self) -> tuple:
@@ -167,11 +142,13 @@ class Calibration:
             vals.append(f"{p.name} = {v:.4g}{sd}{' ' + u if u else ''}")
         if len(self.parameters) > 6:
             vals.append(f"... {len(self.parameters) - 6} more")
-        cv = "" if self.cv is None else f", CV {_fmt_rmse(self.cv.position, self.cv.angle)}"
+        cv = "" if self.cv is None else f", CV {format_rmse(self.cv.position, self.cv.angle)}"
+        if self.gauges:
+            cv += f"; {len(self.gauges)} gauge(s) pinned"
         return (f"Calibration(success={self.success}, identifiable={self.identifiable}, "
                 f"nit={self.nit}; {', '.join(vals)}; RMSE "
-                f"{_fmt_rmse(self.rmse_before.position, self.rmse_before.angle)} -> "
-                f"{_fmt_rmse(self.rmse_after.position, self.rmse_after.angle)}{cv})")
+                f"{format_rmse(self.rmse_before.position, self.rmse_before.angle)} -> "
+                f"{format_rmse(self.rmse_after.position, self.rmse_after.angle)}{cv})")
 
     def to_dict(self) -> dict:
         """The JSON form of ``modten calibrate --json`` (shown units in the keys)."""
@@ -179,6 +156,7 @@ class Calibration:
             if r is None:
                 return None
             return {"position_mm": r.position / MM, "angle_deg": r.angle / DEG,
+                    "aligned_mm": r.aligned / MM,
                     "per_pose": {k: {"position_mm": v[0] / MM, "angle_deg": v[1] / DEG}
                                  for k, v in r.per_pose.items()}}
         params = []
@@ -192,90 +170,16 @@ class Calibration:
                 "condition": self.condition, "parameters": params,
                 "correlation": self.correlation.tolist(), "names": list(self.names),
                 "rmse_before": rm(self.rmse_before), "rmse_after": rm(self.rmse_after),
-                "cv": rm(self.cv), "chi2_reduced": self.chi2_reduced,
+                "cv": rm(self.cv), "cv_folds": self.cv_folds, "chi2_reduced": self.chi2_reduced,
+                "gauges": [{"name": g.name, "rule": g.rule} for g in self.gauges],
+                "validation": None if self.validation is None else self.validation.to_dict(),
+                "loss": self.loss,
                 "measurements": self.measurements.source if self.measurements else None,
                 "warnings": list(self.warnings)}
 
 
-# ----------------------------------------------------------------------------- the fit
-def _least_squares(problem, theta0, poses, max_nfev):
-    """Bounded trust-region fit over ``poses``; returns (θ, scipy result)."""
-    from scipy.optimize import least_squares
 
-    typ = np.array([p.typical for p in problem.params])
-    lo = np.array([p.lower for p in problem.params]) / typ
-    hi = np.array([p.upper for p in problem.params]) / typ
-    cache = {}
-
-    def evaluate(x):
-        key = x.tobytes()
-        if key not in cache:
-            cache.clear()
-            try:
-                r, J, _ = problem.residuals(x * typ, poses)
-                cache[key] = (r, J * typ)
-            except ConvergenceError:
-                m = cache_size[0]
-                cache[key] = (np.full(m, np.nan), np.full((m, len(x)), np.nan))
-        return cache[key]
-
-    x0 = np.clip(np.asarray(theta0, float) / typ, lo, hi)
-    r0, _ = problem.residuals(x0 * typ, poses)[:2]      # raises if the start has no solve
-    cache_size = [len(r0)]
-    res = least_squares(lambda x: evaluate(x)[0], x0, jac=lambda x: evaluate(x)[1],
-                        bounds=(lo, hi), method="trf", x_scale=1.0, xtol=1e-10, ftol=1e-10,
-                        gtol=1e-10, max_nfev=max_nfev)
-    return res.x * typ, res
-
-
-#: How :func:`calibrate` solves the least squares (see its docstring).
-METHODS = ("implicit", "nlp")
-
-
-def _fit(problem, theta0, poses, method, max_nfev):
-    """(θ, success, message, nit, nfev) of the weighted least squares over ``poses`` by
-    ``method``; both minimise the same residuals (:meth:`CalibrationProblem.
-    residual_expressions`) and priors."""
-    if method == "nlp":
-        from .nlp import fit_nlp
-        theta, sol = fit_nlp(problem, theta0, poses, max_iter=max(50, 10 * max_nfev))
-        return theta, sol.success, f"IPOPT: {sol.status}", sol.nit, sol.nit
-    theta, res = _least_squares(problem, theta0, poses, max_nfev)
-    return theta, bool(res.success), str(res.message), int(res.njev or 0), int(res.nfev)
-
-
-def _pose_stats(problem, theta, poses, stats) -> list:
-    """Per pose, the marker/direction sums plus, for poses with all joint angles, the points
-    of the measured-angle chain (the position RMSE ``modten compare`` reports)."""
-    from ..conventions import compare_shape
-
-    robot = problem.robot_at(theta)
-    out = []
-    for i, st in zip(poses, stats):
-        a = problem.ms.poses[i].angles
-        st = PoseStats(st.pos2, st.n_pos, st.ang2, st.n_ang)
-        if a is not None and len(a.joints) == problem.n and problem.shapes[i] is not None:
-            order = np.argsort(a.joints)
-            c = compare_shape(robot, problem.shapes[i], a.theta[order], a.lam[order])
-            st.pos2 += float(np.sum(c.point_errors ** 2))
-            st.n_pos += len(c.point_errors)
-        out.append(st)
-    return out
-
-
-def _rmse(problem, poses, stats) -> FitRMSE:
-    total = PoseStats()
-    for st in stats:
-        total = total + st
-    return FitRMSE(total.position, total.angle,
-                   {problem.ms.poses[i].name: (st.position, st.angle)
-                    for i, st in zip(poses, stats)})
-
-
-def _stats_rmse(problem, theta, poses, stats) -> FitRMSE:
-    return _rmse(problem, poses, _pose_stats(problem, theta, poses, stats))
-
-
+# ----------------------------------------------------------------------------- statistics
 def _identifiability(J, params):
     """(identifiable, condition, singular values, warnings, null directions (k, r))."""
     k = J.shape[1]
@@ -334,9 +238,49 @@ def _covariance(J, null, dof_scale):
     return cov, std, corr
 
 
+#: How :func:`calibrate` solves the least squares (see its docstring).
+METHODS = ("implicit", "nlp")
+#: Families the NLP method cannot fit (they live in the residuals, not the model blocks).
+_NOT_NLP = ("base_translation", "marker_offset", "pretension")
+#: Largest set cross-validated leave-one-out by ``cv=True`` (larger: :data:`CV_FOLDS`).
+LOO_MAX = 30
+CV_FOLDS = 5
+GAUGE_MODES = ("pin", "report")
+
+
+def _markers_of(robot, ms) -> dict:
+    """marker key -> (0-based module, start offset (3,) m) over all poses."""
+    from .engine import marker_key, marker_offset
+    out = {}
+    for pose in ms.poses:
+        for mk in pose.markers:
+            out.setdefault(marker_key(mk), (mk.module, marker_offset(robot, mk)))
+    return out
+
+
+def _check_options(max_nfev, method, loss, gauges, cv, progress):
+    from .fit import LOSSES
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
+        raise ParameterError(f"max_nfev must be an integer >= 1, got {max_nfev!r}")
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
+                             f"{method!r}")
+    if loss not in LOSSES:
+        raise ParameterError(f"loss must be one of {', '.join(map(repr, LOSSES))}, got "
+                             f"{loss!r}")
+    if gauges not in GAUGE_MODES:
+        raise ParameterError(f"gauges must be one of {', '.join(map(repr, GAUGE_MODES))}, "
+                             f"got {gauges!r}")
+    if not (isinstance(cv, bool) or cv is None or (isinstance(cv, int) and cv >= 2)):
+        raise ParameterError(f"cv must be True, False or a number of folds >= 2, got {cv!r}")
+    if not isinstance(progress, bool):
+        raise ParameterError(f"progress must be True or False, got {progress!r}")
+
+
 def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=None,
-              priors=None, cv: bool = True, max_nfev: int = 60,
-              compiled="auto", method: str = "implicit") -> Calibration:
+              priors=None, cv=True, max_nfev: int = 60, compiled="auto",
+              method: str = "implicit", loss: str = "linear", gauges: str = "pin",
+              validate=None, progress: bool = False) -> Calibration:
     """Fit model parameters of ``robot`` to measured poses by weighted least squares.
 
     Parameters
@@ -348,33 +292,32 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
         their solves and kept in the calibrated robot).
     fit : str or sequence of str
         What to fit: ``stiffness_scale``, ``section_scale``, ``joint_scale``, ``neck``,
-        ``tendon_radius``, ``tendon_angle``, ``friction``, ``tendon_zero``,
-        ``tendon_compliance``, ``mass_scale``, ``base_rotation``, or members such as
-        ``section_scale_2`` or ``tendon_zero_T1`` (:func:`expand_fit`).
+        ``tendon_radius``, ``tendon_angle``, ``friction``, ``tendon_zero``, ``pretension``,
+        ``tendon_compliance``, ``mass_scale``, ``base_rotation``, ``base_translation``,
+        ``base_frame`` (both), ``marker_offset``, or members such as ``section_scale_2``,
+        ``tendon_zero_T1``, ``marker_offset_tip_z`` (:func:`expand_fit`).
     sections : sequence of sequences of 1-based modules, optional
         The sections of ``section_scale`` (default: runs of equal joints).
     start, bounds, priors : dict name -> value / (lower, upper) / (mean, sd), SI, optional
         Keys are group or member names; a prior adds ((θ − mean)/sd)² to the objective.
-    cv : bool
-        Leave-one-pose-out cross-validation (one refit per pose, warm-started).
+    cv : bool or int
+        Cross-validation: True leave-one-pose-out up to :data:`LOO_MAX` poses, else
+        :data:`CV_FOLDS`-fold; an int K: K-fold; False: none.
     max_nfev : int
-        Residual evaluations of the optimiser.
-    compiled : passed to :func:`~modten_design.statics.solve_shape`.
+        Residual evaluations of the optimiser (per stage of a coarse-to-fine fit).
+    compiled : "auto", True or False
+        How the model's Functions are evaluated; large sets (> 200 poses) compile.
     method : "implicit" or "nlp"
-        How the same weighted least squares is solved.  "implicit" (the default): the
-        equilibria eliminated by warm-started forward solves, a bounded trust-region
-        Gauss–Newton on the few parameters with the exact Jacobian from the implicit
-        function theorem.  "nlp": the shared equilibrium-constrained NLP of design and
-        tension finding (:mod:`.nlp`): the parameters and every pose's
-        equilibrium solved at once by IPOPT.  Both reach the same optimum (a test holds
-        them to 1e-3 of a standard error on a synthetic fit); the implicit method is the
-        default because it is faster (``python benchmarks/bench_calibrate.py``, 10 modules,
-        20 poses, 4 parameters, one run on 2 loaded cores: 3.3 s against 12.6 s, the NLP's
-        time mostly building and differentiating 20 equilibria as constraints) and it
-        handles tendons that go slack under a pull.  The
-        statistics (standard errors, correlations, identifiability, cross-validation)
-        come from the same Jacobian at the optimum for either method; each
-        cross-validation fold is refitted by the chosen method.
+    loss : "linear" or "huber"
+        Squares, or Huber's loss (quadratic up to 3 sd, then linear: mocap outliers weigh
+        less).  The statistics assume squares.
+    gauges : "pin" or "report"
+        Pin every weak combination (:mod:`.gauges`, the default), or pin only the known
+        physical gauges and report the rest as not identifiable.
+    validate : MeasurementSet or path, optional
+        Held-out poses: :func:`~.predict.predict` of the calibrated robot on them.
+    progress : bool
+        A progress bar (tqdm, on stderr) over the optimiser's evaluations.
 
     Returns
     -------
@@ -392,36 +335,83 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     >>> cal = calibrate(robot, "measurements.toml", ["stiffness_scale", "friction"])  # doctest: +SKIP
     >>> cal.values["stiffness_scale"], cal.std_errors["stiffness_scale"]  # doctest: +SKIP
     """
+    from .engine import BatchProblem
+    from .fit import coarse_indices, fit_batched, seed_from
+    from .gauges import find_gauges, prior_rows
+    from .pmap import pose_flags, robot_at  # noqa: F401
+    from .predict import predict, rmse_of
+
+    _check_options(max_nfev, method, loss, gauges, cv, progress)
     if not isinstance(measurements, MeasurementSet):
         measurements = load_measurements(measurements)
     ms = check_measurements(measurements, robot)
+    val = None
+    if validate is not None:
+        val = validate if isinstance(validate, MeasurementSet) else load_measurements(validate)
+        val = check_measurements(val, robot)
     secs = None if sections is None else [[int(i) - 1 for i in s] for s in sections]
     pulled = sorted({nm for p in ms.poses if p.pull_zero == "motor" for nm in p.pulls})
     params = expand_fit(robot, fit, sections=secs, pulled=pulled, start=start, bounds=bounds,
-                        priors=priors)
-    if not isinstance(max_nfev, int) or max_nfev < 1:
-        raise ParameterError(f"max_nfev must be an integer >= 1, got {max_nfev!r}")
-    if method not in METHODS:
-        raise ParameterError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
-                             f"{method!r}")
-    problem = CalibrationProblem(robot, ms, params, compiled=compiled)
+                        priors=priors, markers=_markers_of(robot, ms))
+    if method == "nlp" and {p.group for p in params} & set(_NOT_NLP):
+        raise ParameterError(f"method='nlp' fits the model's parameter blocks only, not "
+                             f"{', '.join(sorted({p.group for p in params} & set(_NOT_NLP)))}"
+                             "; use method='implicit'")
+    comp = compiled if compiled != "auto" or ms.n_poses <= 200 else True
+
+    def problem(sub):
+        return BatchProblem(robot, sub, params, compiled=comp)
+
     k = len(params)
-    allp = list(range(ms.n_poses))
     theta0 = np.array([p.start for p in params])
-    _, _, stats0 = problem.residuals(theta0, allp, jac=False)
-    before = _stats_rmse(problem, theta0, allp, stats0)
-    shapes_before = tuple(problem.shapes)
-    theta, success, message, nit, nfev = _fit(problem, theta0, allp, method, max_nfev)
-    r, J, stats = problem.residuals(theta, allp)
-    after = _stats_rmse(problem, theta, allp, stats)
-    shapes_after = tuple(problem.shapes)
-    n_data = sum(p.n_values for p in ms.poses)
-    data_r = r[:n_data]
+    full = problem(ms)
+    idx = coarse_indices(ms.n_poses)
+    first = problem(ms.subset(idx)) if idx is not None else full
+    r0, J0, e0, a0 = first.evaluate(theta0)
+    if idx is not None:
+        _, _, e0, a0 = full.evaluate(theta0, jac=False)
+    before = rmse_of(ms, e0, a0)
+    # generic pins only where the data could determine every parameter: with fewer
+    # measured values than parameters the report says so instead
+    gs = tuple(find_gauges(J0, params, robot, theta0, limit=CONDITION_LIMIT,
+                           generic=gauges == "pin" and len(r0) >= len(params)))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=max_nfev * (2 if idx is not None else 1), desc="calibrate",
+                   unit="eval", leave=False)
+    try:
+        if method == "nlp":
+            theta, success, message, nit, nfev = _fit_nlp(robot, ms, params, theta0,
+                                                          max_nfev, compiled)
+        else:
+            theta, res = fit_batched(first, theta0, params, gs, max_nfev=max_nfev,
+                                     loss=loss, bar=bar)
+            if idx is not None:
+                seed_from(full, first, idx)
+                theta, res2 = fit_batched(full, theta, params, gs, max_nfev=max_nfev,
+                                          loss=loss, bar=bar)
+                res.nfev, res.njev = res.nfev + res2.nfev, (res.njev or 0) + (res2.njev or 0)
+                res.success, res.message = res2.success, res2.message
+            success, message = bool(res.success), str(res.message)
+            nit, nfev = int(res.njev or 0), int(res.nfev)
+    finally:
+        if bar is not None:
+            bar.close()
+    r, J, errs, angs = full.evaluate(theta)
+    after = rmse_of(ms, errs, angs)
+    n_data = len(r)
     dof = n_data - k
-    chi2_red = float(data_r @ data_r / dof) if dof > 0 else float("nan")
-    ok_id, cond, sv, warns, null = _identifiability(J, params)
-    cov, std, corr = _covariance(J, null, max(1.0, chi2_red) if math.isfinite(chi2_red)
+    chi2_red = float(r @ r / dof) if dof > 0 else float("nan")
+    pr, pJ = prior_rows(params, gs, theta)
+    Jall = np.vstack([J, pJ]) if len(pr) else J
+    ok_id, cond, sv, warns, null = _identifiability(Jall, params)
+    if n_data < k:
+        ok_id = False
+    cov, std, corr = _covariance(Jall, null, max(1.0, chi2_red) if math.isfinite(chi2_red)
                                  else 1.0)
+    for g in gs:
+        warns.insert(0, f"gauge: {g.name}: {g.rule}")
     for a in range(k):
         for b in range(a + 1, k):
             c = corr[a, b]
@@ -435,11 +425,21 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
             warns.append(f"{p.name} ended at its bound ({theta[j] / p.factor:.4g}"
                          f"{' ' + p.unit if p.unit else ''}): its standard error assumes "
                          "an interior optimum")
-    cv_rmse = None
+    cv_rmse, folds = None, 0
     if cv and ms.n_poses >= 2:
-        cv_rmse = _cross_validate(problem, theta, max_nfev, method)
+        folds = (ms.n_poses if ms.n_poses <= LOO_MAX else CV_FOLDS) if cv is True \
+            else min(int(cv), ms.n_poses)
+        from .fit import kfold_cv
+        ce, ca, _ = kfold_cv(problem, ms, theta, params, gs, folds,
+                             max_nfev=max_nfev, loss=loss)
+        cv_rmse = rmse_of(ms, ce, ca)
     if not ok_id:
         message = "fitted, but " + "; ".join(w for w in warns if "identifiable" in w)
+    flags = np.ones(1 + len(robot.tendons))
+    p_motor = np.asarray(full.pmap_fn(theta, full.P0[0], flags)).ravel()
+    cal_robot = robot_at(robot.with_(obstacles=()), params, theta, p_motor).with_(
+        obstacles=robot.obstacles)
+    validation = predict(cal_robot, val, compiled=comp) if val is not None else None
     return Calibration(
         success=bool(success), message=message, nit=int(nit), nfev=int(nfev),
         parameters=params, values={p.name: float(v) for p, v in zip(params, theta)},
@@ -447,26 +447,14 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
         start={p.name: float(v) for p, v in zip(params, theta0)}, correlation=corr,
         covariance=cov, identifiable=ok_id, condition=cond, singular_values=sv,
         rmse_before=before, rmse_after=after, cv=cv_rmse, chi2_reduced=chi2_red,
-        robot=problem.robot_at(theta).with_(obstacles=robot.obstacles), measurements=ms,
-        warnings=tuple(warns),
-        shapes_before=shapes_before, shapes_after=shapes_after)
+        robot=cal_robot, measurements=ms, warnings=tuple(warns), cv_folds=folds,
+        gauges=gs, validation=validation, loss=loss)
 
 
-def _cross_validate(problem, theta, max_nfev, method="implicit") -> FitRMSE:
-    """Each pose predicted by a fit to the others (warm-started from the full fit)."""
-    n = problem.ms.n_poses
-    poses, stats = [], []
-    for i in range(n):
-        others = [j for j in range(n) if j != i]
-        try:
-            th_i = _fit(problem, theta, others, method, max_nfev)[0]
-            out = problem.residuals(th_i, [i], jac=False, priors=False)
-        except ConvergenceError:
-            continue            # no prediction for this pose: left out of the pooled figure
-        poses.append(i)
-        stats += _pose_stats(problem, th_i, [i], out[2])
-    problem.residuals(theta, None, jac=False)      # leave the warm starts at the full fit
-    cv = _rmse(problem, poses, stats)
-    for i in set(range(n)) - set(poses):
-        cv.per_pose[problem.ms.poses[i].name] = (math.nan, math.nan)
-    return cv
+def _fit_nlp(robot, ms, params, theta0, max_nfev, compiled):
+    """(θ, success, message, nit, nfev) by the shared equilibrium NLP (:mod:`.nlp`)."""
+    from .nlp import fit_nlp
+    from .problem import CalibrationProblem
+    problem = CalibrationProblem(robot, ms, params, compiled=compiled)
+    theta, sol = fit_nlp(problem, theta0, range(ms.n_poses), max_iter=max(50, 10 * max_nfev))
+    return theta, sol.success, f"IPOPT: {sol.status}", sol.nit, sol.nit

@@ -16,7 +16,7 @@ measured in it::
 
     [[pose]]
     name = "pulled"
-    pulls_mm = { T1 = 6.0 }             # displacement control ...
+    pulls_mm = { T1 = 6.0, T2 = -3.0 }  # displacement control, signed (< 0 releases) ...
     pull_zero = "motor"                 # ... from the motor's zero ("taut": from the straight,
                                         #     just-taut tendon, the solver's convention)
     angles_csv = "measured.csv"         # or the measured-angle CSV, and which of its poses
@@ -360,7 +360,8 @@ def measurements_from_dict(d: dict, source: str = "<dict>", base_dir=None,
         names.add(pname)
         tensions = _named_values(pose, "tensions_n", where, source, 1.0) \
             if "tensions_n" in pose else {}
-        pulls = _named_values(pose, "pulls_mm", where, source, MM) if "pulls_mm" in pose else {}
+        pulls = _named_values(pose, "pulls_mm", where, source, MM, nonneg=False) \
+            if "pulls_mm" in pose else {}       # signed commands (a release is < 0)
         both = set(tensions) & set(pulls)
         if both:
             raise ParameterError(f"{source}: tendon {sorted(both)[0]!r} in {where} has both a "

@@ -52,7 +52,12 @@ FIT_GROUPS = {
     "tendon_compliance": ("mm/N", MM, 0.01 * MM),
     "mass_scale": ("", 1.0, 1.0),
     "base_rotation": ("deg", DEG, DEG),
+    "base_translation": ("mm", MM, MM),
+    "marker_offset": ("mm", MM, MM),
+    "pretension": ("N", 1.0, 0.1),
 }
+#: Names that stand for several groups.
+ALIASES = {"base_frame": ("base_translation", "base_rotation")}
 _SCALES = ("stiffness_scale", "section_scale", "joint_scale")
 
 
@@ -61,8 +66,9 @@ class FitParameter:
     """One fitted scalar.
 
     ``name`` (``section_scale_2``), ``group`` (a :data:`FIT_GROUPS` key), ``index`` (section,
-    joint or tendon index, 0-based; base rotation axis 0..2), ``members`` (0-based joints of
-    a section scale), ``start``, ``lower``, ``upper`` (SI), ``prior`` (mean, sd) SI or None.
+    joint or tendon index, 0-based; base frame and marker offset axis 0..2), ``members``
+    (0-based joints of a section scale; a marker offset's module), ``start``, ``lower``,
+    ``upper`` (SI), ``prior`` (mean, sd) SI or None, ``target`` (a marker offset's marker).
     """
 
     name: str
@@ -73,6 +79,7 @@ class FitParameter:
     upper: float
     prior: tuple | None = None
     members: tuple = ()
+    target: str = ""
 
     @property
     def unit(self) -> str:
@@ -102,8 +109,17 @@ def default_sections(robot) -> tuple:
     return tuple(tuple(r) for r in runs)
 
 
-def _members(robot, group, sections, pulled):
-    """(suffix, index, members) of each scalar of a group."""
+def _members(robot, group, sections, pulled, markers=None):
+    """(suffix, index, members, target) of each scalar of a group."""
+    if group == "marker_offset":
+        return [(f"_{key}_{a}", c, (module,), key) for key, module in (markers or {}).items()
+                for c, a in enumerate("xyz")]
+    if group == "base_translation":
+        return [(f"_{a}", c, (), "") for c, a in enumerate("xyz")]
+    return [m + ("",) for m in _members_of(robot, group, sections, pulled)]
+
+
+def _members_of(robot, group, sections, pulled):
     n = robot.n_modules
     if group in ("stiffness_scale", "friction", "mass_scale"):
         return [("", 0, ())]
@@ -111,7 +127,7 @@ def _members(robot, group, sections, pulled):
         return [(f"_{s + 1}", s, tuple(mods)) for s, mods in enumerate(sections)]
     if group in ("joint_scale", "neck"):
         return [(f"_{i + 1}", i, (i,)) for i in range(n)]
-    if group == "tendon_zero":
+    if group in ("tendon_zero", "pretension"):
         return [(f"_{t.name}", j, ()) for j, t in enumerate(robot.tendons) if t.name in pulled]
     if group in ("tendon_radius", "tendon_angle", "tendon_compliance"):
         return [(f"_{t.name}", j, ()) for j, t in enumerate(robot.tendons)]
@@ -139,12 +155,25 @@ def _start_bounds(robot, group, index):
     if group == "friction":
         return 0.0, 0.0, 1.0
     if group == "tendon_zero":
-        return 0.0, -20 * MM, 20 * MM
+        z = robot.tendons[index].zero
+        return z, z - 20 * MM, z + 20 * MM
+    if group == "pretension":
+        t = robot.tendons[index]
+        if t.stiffness is None:
+            raise ParameterError(f"fit 'pretension': tendon {t.name} is inextensible (give "
+                                 "its stiffness_n_per_mm: a pretension stretches it)")
+        return t.pretension, 0.0, max(10.0 * t.pretension, 50.0)
+    if group == "base_translation":
+        v = robot.base_translation[index]
+        return v, v - 1.0, v + 1.0
+    if group == "marker_offset":
+        return None
     if group == "tendon_compliance":
         k = robot.tendons[index].stiffness
         return (0.0 if k is None else 1.0 / k), 0.0, 1.0 * MM
     if group == "base_rotation":
-        return 0.0, -15 * DEG, 15 * DEG
+        v = robot.base_rotation[index]
+        return v, v - 15 * DEG, v + 15 * DEG
     raise AssertionError(group)
 
 
@@ -158,7 +187,7 @@ def _lookup(table, p, what):
 
 
 def _group_of(item):
-    if item in FIT_GROUPS:
+    if item in FIT_GROUPS or item in ALIASES:
         return item
     return next((g for g in sorted(FIT_GROUPS, key=len, reverse=True)
                  if item.startswith(g + "_") and len(item) > len(g) + 1), None)
@@ -171,7 +200,8 @@ def check_fit_names(fit, what: str = "fit") -> list:
         fit = [f.strip() for f in fit.split(",") if f.strip()]
     if isinstance(fit, (bytes, dict)) or not hasattr(fit, "__iter__"):
         raise ParameterError(f"{what}: give parameter names, got {fit!r}")
-    fit = list(fit)
+    fit = [g for item in fit for g in (ALIASES.get(item, (item,)) if isinstance(item, str)
+                                       else (item,))]
     if not fit:
         raise ParameterError(f"{what}: name at least one parameter; known: "
                              + ", ".join(FIT_GROUPS))
@@ -189,7 +219,7 @@ def check_fit_names(fit, what: str = "fit") -> list:
 
 
 def expand_fit(robot, fit, *, sections=None, pulled=(), start=None, bounds=None,
-               priors=None) -> tuple:
+               priors=None, markers=None) -> tuple:
     """The :class:`FitParameter` list of a fit request.
 
     Parameters
@@ -200,7 +230,10 @@ def expand_fit(robot, fit, *, sections=None, pulled=(), start=None, bounds=None,
         ``tendon_zero_T1``, ``base_rotation_y``); a comma-separated string is split.
     sections : sequence of sequences of 0-based modules, optional
         For ``section_scale`` (default :func:`default_sections`).
-    pulled : names of the tendons pulled from the motor's zero (for ``tendon_zero``).
+    pulled : names of the tendons pulled from the motor's zero (for ``tendon_zero``,
+        ``pretension``).
+    markers : dict marker name -> (0-based module, start offset (3,) m), for
+        ``marker_offset`` (members ``marker_offset_<name>_x`` …).
     start, bounds, priors : dict name -> value, (lo, hi), (mean, sd); SI; keys may be group
         or member names.
     """
@@ -214,22 +247,29 @@ def expand_fit(robot, fit, *, sections=None, pulled=(), start=None, bounds=None,
     out, seen = [], set()
     for item in fit:
         group = _group_of(item)
-        members = _members(robot, group, sections, set(pulled))
+        members = _members(robot, group, sections, set(pulled),
+                           {k: v[0] for k, v in (markers or {}).items()})
         if item != group:
             members = [m for m in members if group + m[0] == item]
             if not members:
                 raise ParameterError(f"fit: no parameter {item!r} for this robot and data")
-        if not members and group == "tendon_zero":
-            raise ParameterError("fit 'tendon_zero': no pose pulls a tendon from the motor's "
+        if not members and group in ("tendon_zero", "pretension"):
+            raise ParameterError(f"fit {group!r}: no pose pulls a tendon from the motor's "
                                  "zero (pull_zero = \"motor\")")
-        for suffix, index, mods in members:
+        if not members and group == "marker_offset":
+            raise ParameterError("fit 'marker_offset': no pose measures a marker")
+        for suffix, index, mods, target in members:
             name = group + suffix
             if name in seen:
                 continue
             seen.add(name)
-            s0, lo, hi = _start_bounds(robot, group, index if group != "section_scale" else
-                                       mods[0])
-            p = FitParameter(name, group, index, s0, lo, hi, None, mods)
+            if group == "marker_offset":
+                o = float(markers[target][1][index])
+                s0, lo, hi = o, o - 0.2, o + 0.2
+            else:
+                s0, lo, hi = _start_bounds(robot, group, index if group != "section_scale"
+                                           else mods[0])
+            p = FitParameter(name, group, index, s0, lo, hi, None, mods, target)
             s = _lookup(start, p, "start")
             b = _lookup(bounds, p, "bounds")
             pr = _lookup(priors, p, "priors")
@@ -248,7 +288,7 @@ def expand_fit(robot, fit, *, sections=None, pulled=(), start=None, bounds=None,
                     raise ParameterError(f"prior of {name}: need a finite mean and sd > 0, got "
                                          f"{pr!r}")
                 pr = (mean, sd)
-            out.append(FitParameter(name, group, index, s0, lo, hi, pr, mods))
+            out.append(FitParameter(name, group, index, s0, lo, hi, pr, mods, target))
     groups = {p.group for p in out}
     if "neck" in groups and ({"joint_scale"} & groups):
         raise ParameterError("fit: neck and joint_scale both set each joint's stiffness; "
@@ -257,93 +297,22 @@ def expand_fit(robot, fit, *, sections=None, pulled=(), start=None, bounds=None,
 
 
 def base_rotation(angles):
-    """R = Rz Ry Rx of three angles (rad), numpy or casadi (the robot file's Euler order)."""
-    if isinstance(angles, np.ndarray) or isinstance(angles, (list, tuple)):
-        import numpy as xp
-        ax, ay, az = (float(a) for a in angles)
-        c, s = xp.cos, xp.sin
-        rx = xp.array([[1, 0, 0], [0, c(ax), -s(ax)], [0, s(ax), c(ax)]])
-        ry = xp.array([[c(ay), 0, s(ay)], [0, 1, 0], [-s(ay), 0, c(ay)]])
-        rz = xp.array([[c(az), -s(az), 0], [s(az), c(az), 0], [0, 0, 1]])
-        return rz @ ry @ rx
-    import casadi as ca
-    ax, ay, az = angles[0], angles[1], angles[2]
-    rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(ax), -ca.sin(ax)),
-                    ca.horzcat(0, ca.sin(ax), ca.cos(ax)))
-    ry = ca.vertcat(ca.horzcat(ca.cos(ay), 0, ca.sin(ay)), ca.horzcat(0, 1, 0),
-                    ca.horzcat(-ca.sin(ay), 0, ca.cos(ay)))
-    rz = ca.vertcat(ca.horzcat(ca.cos(az), -ca.sin(az), 0), ca.horzcat(ca.sin(az), ca.cos(az), 0),
-                    ca.horzcat(0, 0, 1))
-    return ca.mtimes(rz, ca.mtimes(ry, rx))
+    """R = Rz Ry Rx of three angles (rad), numpy or casadi (the robot file's Euler order;
+    :func:`modten_design.physics.euler_rotation`)."""
+    from ..physics import euler_rotation
+    return euler_rotation(angles)
 
 
 def parameter_map(model, robot, params):
-    """casadi Function ``(θ, p_pose, flags) -> (p, ∂p/∂θ)``.
-
-    ``p_pose`` is a pose's parameter vector for the nominal ``robot`` (``Model.params``: its
-    loads, the nominal stiffness and geometry), ``flags = [friction sign (+1 sliding in,
-    −1 out), motor-zero mask per tendon]``; ``θ`` the fitted values in ``params`` order (SI).
-    """
+    """casadi Function ``(θ, p_pose, flags) -> (p, ∂p/∂θ)``: :func:`.pmap.parameter_map`
+    with its Jacobian (for the per-pose path and the NLP)."""
     import casadi as ca
+    from .pmap import parameter_map as pmap
 
-    k = len(params)
-    m, n = model.m, model.n
-    th = ca.SX.sym("theta", k)
+    f = pmap(model, robot, params)
+    th = ca.SX.sym("theta", len(params))
     p = ca.SX.sym("p_pose", model.p_size)
-    flags = ca.SX.sym("flags", 1 + m)
-    L = model.layout
-    blk = lambda name: p[L[name]]  # noqa: E731
-    groups = {}
-    for j, par in enumerate(params):
-        groups.setdefault(par.group, []).append((j, par))
-    new = {}
-    # stiffness: the nominal (or the law at a fitted neck) times the product of the scales
-    factor = [1] * n
-    for j, par in groups.get("stiffness_scale", []):
-        factor = [f * th[j] for f in factor]
-    for j, par in groups.get("section_scale", []) + groups.get("joint_scale", []):
-        for i in par.members:
-            factor[i] = factor[i] * th[j]
-    kb = [blk("k_bend")[i] for i in range(n)]
-    k3 = [blk("k_cubic")[i] for i in range(n)] if "k_cubic" in L else None
-    for j, par in groups.get("neck", []):
-        kb[par.index] = robot.law().stiffness(th[j])
-        if k3 is not None and robot.cubic_law is not None:
-            k3[par.index] = robot.cubic_law.k3(th[j])
-    if any(g in groups for g in (*_SCALES, "neck")):
-        new["k_bend"] = ca.vertcat(*[kb[i] * factor[i] for i in range(n)])
-        new["k_twist"] = blk("k_twist") * ca.vertcat(*factor)
-        if k3 is not None:
-            new["k_cubic"] = ca.vertcat(*[k3[i] * factor[i] for i in range(n)])
-    for group, block in (("tendon_radius", "tendon_radius"),
-                         ("tendon_compliance", "tendon_compliance")):
-        if group in groups:
-            v = [blk(block)[j] for j in range(m)]
-            for j, par in groups[group]:
-                v[par.index] = th[j]
-            new[block] = ca.vertcat(*v)
-    if "tendon_angle" in groups:
-        v = [blk("tendon_angle")[j] for j in range(m)]
-        for j, par in groups["tendon_angle"]:
-            v[par.index] = v[par.index] + th[j]
-        new["tendon_angle"] = ca.vertcat(*v)
-    if "friction" in groups:
-        j = groups["friction"][0][0]
-        new["friction"] = ca.vertcat(*[flags[0] * th[j] for _ in range(m)])
-    if "tendon_zero" in groups:
-        v = [blk("pull")[j] for j in range(m)]
-        for j, par in groups["tendon_zero"]:
-            v[par.index] = v[par.index] - flags[1 + par.index] * th[j]
-        new["pull"] = ca.vertcat(*v)
-    if "mass_scale" in groups:
-        new["mass"] = blk("mass") * th[groups["mass_scale"][0][0]]
-    if "base_rotation" in groups:
-        ang = [0, 0, 0]
-        for j, par in groups["base_rotation"]:
-            ang[par.index] = th[j]
-        R = base_rotation(ca.vertcat(*ang))
-        new["gravity"] = ca.mtimes(R.T, blk("gravity"))
-    pn = model.with_params(p, **new) if new else p
-    pn = ca.vertcat(pn) if not isinstance(pn, ca.SX) else pn
-    return ca.Function("calibration_map", [th, p, flags], [pn, ca.jacobian(pn, th)],
+    fl = ca.SX.sym("flags", 1 + model.m)
+    pn = f(th, p, fl)
+    return ca.Function("calibration_map", [th, p, fl], [pn, ca.jacobian(pn, th)],
                        ["theta", "p_pose", "flags"], ["p", "dp"])

@@ -72,22 +72,9 @@ def _sens_function(model, mask):
     Td = ca.SX.sym("Td", len(idx))
     p = ca.SX.sym("p", model.p_size)
     L = model.layout
-    if m:
-        T = [Td[idx.index(j)] if mask[j] else p[L["tension"].start + j] for j in range(m)]
-        pe = model.with_params(p, tension=ca.vertcat(*T))
-    else:
-        pe = p
-    F = model.residual(q, pe)
-    rows = [F]
-    if idx:
-        ell = model.lengths(q, p)
-        h = p[L["joint_length"]]
-        for k, j in enumerate(idx):
-            end = model.spec.tendon_ends[j]
-            rows.append(ca.sum1(h[0:end + 1]) - p[L["pull"].start + j] - ell[j]
-                        + p[L["tendon_compliance"].start + j] * Td[k])
-    E = ca.vertcat(*rows)
     z = ca.vertcat(q, Td)
+    F, C = model.system(tuple(bool(b) for b in mask), False)["KKT"](z, p)[:2]
+    E = ca.vertcat(F, C)          # the solver's own rows (Jacobian outputs pruned)
     out = model.forward(q, p)
     Y = ca.vertcat(ca.vec(out[6]), ca.vec(out[1]), ca.vec(out[2]))
     f = ca.Function("calibration_sens", [z, p],
@@ -199,25 +186,10 @@ class CalibrationProblem:
         key = np.asarray(theta, float).tobytes()
         if self._robot_key == key:
             return self._robot
-        p, _ = self.pose_params(theta, 0)
-        L, r0 = self.layout, self.robot0
-        kb, mass = p[L["k_bend"]], p[L["mass"]]
-        k3 = p[L["k_cubic"]] if "k_cubic" in L else None
-        necks = {par.index: float(theta[j]) for j, par in enumerate(self.params)
-                 if par.group == "neck"}
-        mods = []
-        for i, mod in enumerate(r0.modules):
-            joint = replace(mod.joint, stiffness=float(kb[i]),
-                            neck_diameter=necks.get(i, mod.joint.neck_diameter),
-                            stiffness_cubic=(float(k3[i]) if k3 is not None
-                                             else mod.joint.stiffness_cubic))
-            mods.append(replace(mod, joint=joint, segment=replace(mod.segment,
-                                                                  mass=float(mass[i]))))
-        tr, ta, comp = p[L["tendon_radius"]], p[L["tendon_angle"]], p[L["tendon_compliance"]]
-        tendons = tuple(replace(t, radius=float(tr[j]), angle=float(ta[j]),
-                                stiffness=None if comp[j] <= 0 else 1.0 / float(comp[j]))
-                        for j, t in enumerate(r0.tendons))
-        self._robot = r0.with_(modules=tuple(mods), tendons=tendons)
+        from .pmap import robot_at
+        flags = np.ones(1 + self.model.m)
+        p = self.pmap(np.asarray(theta, float), self.prep[0]["p"], flags)[0].ravel()
+        self._robot = robot_at(self.robot0, self.params, theta, p)
         self._robot_key = key
         return self._robot
 
@@ -230,7 +202,7 @@ class CalibrationProblem:
         robot = self.robot_at(theta)
         p, _ = self.pose_params(theta, i)
         L = self.layout
-        pulls = {nm: max(float(p[L["pull"].start + j]), 0.0)
+        pulls = {nm: float(p[L["pull"].start + j])
                  for j, nm in enumerate(self.names) if nm in pose.pulls}
         fr = p[L["friction"]]
         friction = {nm: abs(float(fr[j])) for j, nm in enumerate(self.names)
