@@ -68,10 +68,15 @@ def test_simulate_then_estimate_a_robot(tmp_path, fitted, capsys):
     assert sorted(p.name for p in sim.iterdir()) == ["cal.csv", "robot.csv", "train.csv",
                                                       "truth.csv"]
     est = tmp_path / "est.csv"
+    png = tmp_path / "shapes.png"
     assert main(["sense", "estimate", str(fitted / "model.json"), str(sim / "robot.csv"),
-                 "--robot", str(robot), "-o", str(est)]) == 0
+                 "--robot", str(robot), "-o", str(est), "--plot", str(png)]) == 0
     head = est.read_text().splitlines()[0]
     assert head.endswith("tip_x_mm,tip_y_mm,tip_z_mm")
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    out = tmp_path / "e2.csv"
+    _fails(capsys, ["sense", "estimate", str(fitted / "model.json"), str(sim / "robot.csv"),
+                    "-o", str(out), "--plot", str(tmp_path / "p.png")], out, "needs --robot")
 
 
 def test_schedule_prints_the_rates(capsys):
@@ -106,8 +111,8 @@ def test_nan_and_saturated_readings(fitted, tmp_path, capsys, value, match):
     bad = tmp_path / "bad.csv"
     bad.write_text("\n".join(lines) + "\n")
     out = tmp_path / "m.json"
-    _fails(capsys, ["sense", "fit", str(bad), "-o", str(out)], out, f"line 6, column "
-           f"'mag_y_ut': " + match)
+    _fails(capsys, ["sense", "fit", str(bad), "-o", str(out)], out,
+           "line 6, column 'mag_y_ut': " + match)
 
 
 def test_a_field_too_weak_for_the_model(fitted, tmp_path, capsys):

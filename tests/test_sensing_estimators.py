@@ -5,7 +5,7 @@ import pytest
 from modten_design.conventions import direction
 from modten_design.errors import DataError
 from modten_design.sensing import (Nuisances, PhysicsEstimator, SensingSpec, UnitCalibration,
-                                   coordinates_of, draw_units, fit_unit, joint_field,
+                                   draw_units, fit_unit, joint_field,
                                    random_tilts, read_samples, simulate_rig, write_samples)
 from modten_design.sensing.joint import angles_of
 

@@ -45,6 +45,10 @@ def register(sub):
     e.add_argument("--estimator", choices=("physics", "learned"),
                    help="default: the model's (the better on held-out data)")
     e.add_argument("-o", "--output", required=True, metavar="EST.csv")
+    e.add_argument("--plot", metavar="FILE", help="picture of the shapes (needs --robot; "
+                                                  ".png, .svg, .pdf, .jpg)")
+    e.add_argument("--view", default="xz", choices=("xz", "yz", "xy"),
+                   help="the picture's view of the base frame")
     e.add_argument("--force", action="store_true", help="overwrite outputs")
     e.set_defaults(func=run_estimate)
 
@@ -123,6 +127,12 @@ def run_estimate(args):
     from ..sensing.model import load_model
 
     check_writable(args.output, args.force, "-o")
+    if args.plot:
+        if not args.robot:
+            from ..errors import ParameterError
+            raise ParameterError("--plot draws the shapes: it needs --robot ROBOT.toml")
+        from ..plotting.save import check_figure_path
+        check_figure_path(args.plot, args.force)
     model = load_model(args.model)
     robot = None
     if args.robot:
@@ -155,6 +165,13 @@ def run_estimate(args):
         tips = shape.tip[inv.ravel()]
     atomic_write(args.output, estimates_csv(r.run, r.waypoint, r.joint, est.theta, est.lam,
                                             tips), force=args.force)
+    if args.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        from ..plotting.save import save_figure
+        from ..plotting.sensing import plot_sensed_shapes
+        ax = plot_sensed_shapes(shape, view=args.view)
+        save_figure(ax.figure, args.plot, force=args.force)
     print(f"{len(r)} readings of joints {list(r.joints)} by the {est.estimator} estimator: "
           f"{est.message}")
     if np.isfinite(est.sigma).any():
@@ -163,14 +180,14 @@ def run_estimate(args):
         sig = shape.sigma[:, -1]
         if np.isfinite(sig).any():
             print(f"  {len(shape.tip)} shapes; median tip sigma {np.nanmedian(sig) * 1e3:.1f} mm")
-    print(f"wrote {args.output}")
+    print(f"wrote {args.output}" + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
 def run_simulate(args):
     import numpy as np
 
-    from ..files import OutputPlan, atomic_write, check_writable  # noqa: F401
+    from ..files import atomic_write, check_writable
     from ..robot import load_robot
     from ..sensing import (Kinematics, Nuisances, draw_units, estimates_csv, load_sensing,
                            samples_csv, simulate_rig, simulate_robot)
