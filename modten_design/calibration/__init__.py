@@ -36,8 +36,26 @@ from .synthetic import (  # noqa: F401
     synthetic_measurements,
     measurements_to_toml,
 )
+from .predict import (  # noqa: F401
+    Prediction,
+    predict,
+)
+from .gauges import (  # noqa: F401
+    Gauge,
+)
+from .servo import (  # noqa: F401
+    servo_robot,
+    servo_measurements,
+    write_servo_sets,
+)
 
 __all__ = [
+    'Prediction',
+    'predict',
+    'Gauge',
+    'servo_robot',
+    'servo_measurements',
+    'write_servo_sets',
     'JointAngleData',
     'Marker',
     'Pose',

@@ -82,6 +82,9 @@ class Calibration:
         ("common zero of tendons T1–T3 = pretension of section 1") and rule.
     validation : Prediction or None
         The calibrated robot on a held-out set (``validate=``).
+    fitted : Prediction
+        The fit's own predictions of the measured poses (what the written robot file
+        reproduces).
     loss : str
     chi2_reduced : float
         Σ r² / (values − parameters) of the data residuals at the optimum (≈ 1 when the
@@ -118,6 +121,7 @@ class Calibration:
     gauges: tuple = ()
     validation: object = None
     loss: str = "linear"
+    fitted: object = field(default=None, repr=False)
 
     @property
     def base_rotation(self):
@@ -339,7 +343,7 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     from .fit import coarse_indices, fit_batched, seed_from
     from .gauges import find_gauges, prior_rows
     from .pmap import pose_flags, robot_at  # noqa: F401
-    from .predict import predict, rmse_of
+    from .predict import predict, prediction_from, rmse_of
 
     _check_options(max_nfev, method, loss, gauges, cv, progress)
     if not isinstance(measurements, MeasurementSet):
@@ -448,7 +452,8 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
         covariance=cov, identifiable=ok_id, condition=cond, singular_values=sv,
         rmse_before=before, rmse_after=after, cv=cv_rmse, chi2_reduced=chi2_red,
         robot=cal_robot, measurements=ms, warnings=tuple(warns), cv_folds=folds,
-        gauges=gs, validation=validation, loss=loss)
+        gauges=gs, validation=validation, loss=loss,
+        fitted=prediction_from(cal_robot, ms, errs, angs))
 
 
 def _fit_nlp(robot, ms, params, theta0, max_nfev, compiled):

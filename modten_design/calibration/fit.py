@@ -38,6 +38,8 @@ class _Objective:
         self.nfev = 0
 
     def __call__(self, x):
+        from ..interrupts import raise_if_interrupted
+        raise_if_interrupted()          # Ctrl-C stops the fit here: nothing is written
         key = x.tobytes()
         if key != self.key:
             theta = x * self.typ

@@ -186,6 +186,11 @@ def _lookup(table, p, what):
     return None
 
 
+def group_of(item):
+    """The group of a fit name (``section_scale_2`` -> ``section_scale``), or None."""
+    return _group_of(item)
+
+
 def _group_of(item):
     if item in FIT_GROUPS or item in ALIASES:
         return item

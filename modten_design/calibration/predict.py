@@ -25,7 +25,8 @@ import numpy as np
 
 from ..units import DEG, MM
 
-__all__ = ["FitRMSE", "Prediction", "predict", "rmse_of", "marker_table", "format_rmse"]
+__all__ = ["FitRMSE", "Prediction", "predict", "prediction_from", "rmse_of", "marker_table",
+           "format_rmse"]
 
 
 def format_rmse(pos, ang) -> str:
@@ -173,22 +174,25 @@ def predict(robot, measurements, *, compiled="auto") -> Prediction:
     -------
     Prediction
     """
-    from ..errors import ConvergenceError
     from .engine import BatchProblem
     from .measurements import MeasurementSet, check_measurements, load_measurements
 
     if not isinstance(measurements, MeasurementSet):
         measurements = load_measurements(measurements)
     ms = check_measurements(measurements, robot)
-    bp = BatchProblem(robot, ms, (), compiled=compiled)
-    try:
-        _, _, errs, angs = bp.evaluate(np.zeros(0), jac=False)
-        ok, msg = True, f"predicted {ms.n_poses} poses"
-    except ConvergenceError as exc:
-        raise exc
+    bp = BatchProblem(robot, ms, (), compiled=compiled if compiled != "auto" or
+                      ms.n_poses <= 200 else True)
+    _, _, errs, angs = bp.evaluate(np.zeros(0), jac=False)   # ConvergenceError names a pose
+    return prediction_from(robot, ms, errs, angs)
+
+
+def prediction_from(robot, ms, errs, angs) -> Prediction:
+    """The :class:`Prediction` of per-pose marker and angle errors (None: no prediction)."""
     rows = marker_table(ms, errs)
     off = {}
     for _, key, _, e in rows:
         off.setdefault(key, []).append(e)
     offset = {k: np.mean(v, axis=0) for k, v in off.items()}
-    return Prediction(ok, msg, rmse_of(ms, errs, angs), offset, rows, robot, ms)
+    missing = sum(e is None for e in errs)
+    msg = f"predicted {ms.n_poses - missing} of {ms.n_poses} poses"
+    return Prediction(missing == 0, msg, rmse_of(ms, errs, angs), offset, rows, robot, ms)

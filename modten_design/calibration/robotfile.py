@@ -1,11 +1,14 @@
 """The calibrated robot file: the robot with its fitted values, and a ``[calibration]`` table
 recording what was fitted, from which data, with which uncertainty.
 
-Stiffness fits are written as each joint's own ``stiffness_nmm_per_deg`` (it wins over the
-neck, which stays as printed or as fitted); tendon radius, angle and axial stiffness go into
-the ``[[tendon]]`` tables, masses into the sections.  Values that are not part of a robot
-(capstan μ, tendon zero offsets, the base rotation) live only in ``[calibration]``, which
-the robot reader accepts and does not read back.
+Everything fitted that belongs to the robot is written where the robot reader reads it,
+so that the file alone reproduces the fit's predictions: stiffness fits as each joint's own
+``stiffness_nmm_per_deg`` (it wins over the neck, which stays as printed or as fitted);
+tendon radius, angle, axial stiffness, zero (``zero_mm``) and pretension (``pretension_n``)
+in the ``[[tendon]]`` tables; masses in the sections; the base frame in ``[base_frame]``
+(with gravity turned into the fitted base frame); marker offsets as ``[[marker]]``.  Only the
+capstan μ (a property of how a pose slid, not of the robot) lives in ``[calibration]``
+alone, the record of the fit that the robot reader accepts and does not read back.
 """
 from __future__ import annotations
 
@@ -31,7 +34,7 @@ def _v(x) -> str:
 
 
 def _key(p) -> str:
-    unit = {"mm": "_mm", "deg": "_deg", "mm/N": "_mm_per_n"}.get(p.unit, "")
+    unit = {"mm": "_mm", "deg": "_deg", "mm/N": "_mm_per_n", "N": "_n"}.get(p.unit, "")
     return p.name + unit
 
 
@@ -43,7 +46,8 @@ def calibration_table(cal) -> str:
              "fitted = [" + ", ".join(_v(n) for n in cal.names) + "]",
              f"identifiable = {_v(bool(cal.identifiable))}",
              f"condition = {_v(cal.condition)}",
-             f"chi2_reduced = {_v(cal.chi2_reduced)}"]
+             f"chi2_reduced = {_v(cal.chi2_reduced)}",
+             "gauges = [" + ", ".join(_v(f"{g.name}: {g.rule}") for g in cal.gauges) + "]"]
     for p in cal.parameters:
         v, s, _ = cal.shown(p.name)
         lines.append(f"{_key(p)} = {_v(v)}")

@@ -131,6 +131,8 @@ def measurements_to_toml(ms: MeasurementSet, comments=()) -> str:
             out.append(f"angle_sd_deg = {_num(a.sd / DEG)}")
         for m in pose.markers:
             out += ["", "[[pose.marker]]", f"module = {m.module + 1}"]
+            if m.name:
+                out.append(f"name = \"{m.name}\"")
             if m.offset is not None:
                 out.append(f"offset_mm = {_vec(m.offset, MM)}")
             out.append(f"position_mm = {_vec(m.position, MM)}")

@@ -14,7 +14,7 @@ require("matplotlib")
 
 __all__ = ["plot_shape", "tendon_paths", "plot_design", "plot_design_case", "design_view",
            "plot_stiffness_law", "plot_joint_mesh", "plot_joint", "plot_scene",
-           "plot_calibration", "plot_comparison", "View", "resolve_view", "default_view",
+           "plot_calibration", "plot_prediction", "plot_comparison", "View", "resolve_view", "default_view",
            "robot_plane", "VIEWS",
            "save_figure", "check_figure_path", "FIGURE_FORMATS"]
 
@@ -22,6 +22,7 @@ _WHERE = {"plot_shape": "shape", "tendon_paths": "shape", "plot_design": "design
           "plot_design_case": "design", "design_view": "design",
           "plot_stiffness_law": "stiffness", "plot_joint_mesh": "joint", "plot_joint": "joint",
           "plot_scene": "joint", "plot_calibration": "calibration",
+          "plot_prediction": "calibration",
           "plot_comparison": "compare", "View": "frame",
           "resolve_view": "frame", "default_view": "frame", "robot_plane": "frame",
           "VIEWS": "frame", "save_figure": "save", "check_figure_path": "save",

@@ -1,61 +1,54 @@
-"""Measured against predicted shapes of a calibration, per pose, before and after.
+"""Measured against predicted marker positions: of a calibration's own fit, of a held-out set
+(:func:`~modten_design.calibration.predict`).
 
-A fixed view of the measurement frame's x–z plane in mm (x to the right, z up, equal axes,
-never mirrored): the measured points (markers; the chain of measured joint angles where a
-pose has all of them), the prediction with the start values (dashed) and with the fitted
-ones (solid).
+One panel per axis of the measurement frame (mm): predicted against measured, the identity
+line, and the RMSE unaligned and after removing each marker's mean offset; a last panel the
+error per pose in the set's order (a trajectory's drift or a mocap glitch shows there).
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from ..units import MM
 
-__all__ = ["plot_calibration"]
+__all__ = ["plot_prediction", "plot_calibration"]
 
 
-def plot_calibration(cal, *, max_poses: int = 12, columns: int = 4):
-    """A matplotlib Figure with one panel per pose (at most ``max_poses``)."""
+def plot_prediction(pred, *, title=None):
+    """A matplotlib Figure of a :class:`~modten_design.calibration.Prediction`."""
     import matplotlib.pyplot as plt
 
-    from ..conventions import robot_frames
-
-    poses = cal.measurements.poses[:max_poses]
-    ncol = min(columns, len(poses))
-    nrow = math.ceil(len(poses) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.8 * nrow), squeeze=False)
-    Rb = cal.base_rotation
-    for ax, (i, pose) in zip(axes.ravel(), enumerate(poses)):
-        for shapes, style, label in ((cal.shapes_before, "C3--", "start"),
-                                     (cal.shapes_after, "C0-", "fitted")):
-            s = shapes[i] if i < len(shapes) else None
-            if s is None:
-                continue
-            pts = s.points() @ Rb.T
-            ax.plot(pts[:, 0] / MM, pts[:, 2] / MM, style, lw=1.6, label=label)
-        a = pose.angles
-        if a is not None and len(a.joints) == cal.robot.n_modules:
-            order = np.argsort(a.joints)
-            meas = robot_frames(cal.robot, a.theta[order], a.lam[order]).points() @ Rb.T
-            ax.plot(meas[:, 0] / MM, meas[:, 2] / MM, "ko", ms=3.5, label="measured angles")
-        if pose.markers:
-            m = np.array([mk.position for mk in pose.markers])
-            ax.plot(m[:, 0] / MM, m[:, 2] / MM, "kx", ms=8, mew=2, label="markers")
-        pos, ang = cal.rmse_after.per_pose.get(pose.name, (math.nan, math.nan))
-        err = " / ".join(t for t in (f"{pos / MM:.1f} mm" if math.isfinite(pos) else "",
-                                     f"{math.degrees(ang):.2f}°" if math.isfinite(ang) else "")
-                         if t)
-        ax.set_title(f"{pose.name}\nfitted RMSE {err}", fontsize=9)
+    fig, axes = plt.subplots(1, 4, figsize=(14.0, 3.6))
+    if not pred.rows:
+        for ax in axes:
+            ax.axis("off")
+        axes[0].text(0.5, 0.5, "no markers measured", ha="center", va="center")
+        return fig
+    X = np.array([r[2] for r in pred.rows]) / MM
+    E = np.array([r[3] for r in pred.rows]) / MM
+    P = X + E
+    for c, ax in enumerate(axes[:3]):
+        ax.plot(X[:, c], P[:, c], ".", ms=2.5, alpha=0.6, color="C0")
+        lo, hi = min(X[:, c].min(), P[:, c].min()), max(X[:, c].max(), P[:, c].max())
+        ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
+        ax.set_xlabel(f"measured {'xyz'[c]} [mm]")
+        ax.set_ylabel(f"predicted {'xyz'[c]} [mm]")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("z [mm]")
         ax.grid(alpha=0.3)
-    for ax in axes.ravel()[len(poses):]:
-        ax.axis("off")
-    axes.ravel()[0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"{cal.robot.name}: measured vs predicted (x–z view of the measurement "
-                 f"frame)", fontsize=10)
+    d = np.linalg.norm(E, axis=1)
+    axes[3].plot(np.arange(1, len(d) + 1), d, "-", lw=0.8, color="C3")
+    axes[3].set_xlabel("marker row (the set's order)")
+    axes[3].set_ylabel("error [mm]")
+    axes[3].grid(alpha=0.3)
+    r = pred.rmse
+    fig.suptitle((title or f"{pred.robot.name} on {pred.measurements.name}")
+                 + f": RMSE {r.position / MM:.2f} mm, mean-offset aligned "
+                 f"{r.aligned / MM:.2f} mm ({len(pred.rows)} markers)", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def plot_calibration(cal):
+    """The fit's own predictions (:attr:`Calibration.fitted`), measured vs predicted."""
+    return plot_prediction(cal.fitted, title=f"{cal.robot.name} fitted to "
+                           f"{cal.measurements.name}")
