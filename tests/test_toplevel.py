@@ -92,8 +92,7 @@ def test_a_sub_package_is_an_attribute_on_first_use():
 
 
 #: the two whose ``from __future__ import annotations`` is removed by their owners
-_OWNED = {"modten_design.cad": "cad/__init__.py binds 'annotations' (from __future__)",
-          "modten_design.codegen": "codegen/__init__.py binds 'annotations' (from __future__)"}
+_OWNED: dict = {}
 
 
 @pytest.mark.parametrize("name", [pytest.param(p, marks=pytest.mark.xfail(

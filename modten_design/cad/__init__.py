@@ -1,9 +1,8 @@
 """Printable joints: meshes, print checks, joint sets and assembly previews."""
-from __future__ import annotations
 
-from ..versions import require
+from ..versions import require as _require
 
-require("trimesh")
+_require("trimesh")
 
 from .assembly import (  # noqa: F401
     JointPart,

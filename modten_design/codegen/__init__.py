@@ -4,7 +4,6 @@ compiled C, and the on-disk cache of compiled libraries.  Imports no physics.
 The names below are loaded on first use (``codegen.auto``, ``codegen.compile_library``):
 importing the package loads neither casadi nor numpy.
 """
-from __future__ import annotations
 
 __all__ = ["AutoCompiler", "Evaluators", "evaluators", "auto", "BufferedFunction",
            "CompiledFunction", "CompilerNotFoundError", "c_source", "compile_library",

@@ -1,8 +1,8 @@
 """Open FE characterisation of hourglass joints (scikit-fem): mesh, hyperelastic solve, sweeps."""
-from ..versions import require
+from ..versions import require as _require
 
-require("scikit-fem")
-require("scipy")
+_require("scikit-fem")
+_require("scipy")
 
 from .hyperelastic import (  # noqa: F401
     NeoHookean,

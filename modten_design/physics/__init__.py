@@ -8,12 +8,12 @@ paths, capstan friction), contact (candidates and normals), parameters (the vect
 # every module below needs casadi; imported first, so that require() can check it
 import casadi as _casadi  # noqa: F401
 
-from ..versions import require
+from ..versions import require as _require
 
 # the first use of the model: an unsupported casadi or numpy is one line here, not an error
 # deep inside a formula (both are imported by now, so this reads their __version__)
-require("numpy")
-require("casadi")
+_require("numpy")
+_require("casadi")
 
 from .model import (  # noqa: F401
     ModelSpec,

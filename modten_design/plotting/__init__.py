@@ -8,9 +8,9 @@ picture file is written by :func:`save_figure` (the format of its suffix, atomic
 """
 import importlib as _importlib
 
-from ..versions import require
+from ..versions import require as _require
 
-require("matplotlib")
+_require("matplotlib")
 
 __all__ = ["plot_shape", "tendon_paths", "plot_design", "plot_design_case", "design_view",
            "plot_stiffness_law", "plot_joint_mesh", "plot_joint", "plot_scene",
