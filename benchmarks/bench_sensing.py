@@ -8,7 +8,8 @@ from simulated rig sets written to and read back from CSV (joint 1: 500 waypoint
 published training approach; every joint: a 60-waypoint calibration wobble); scored on held-out
 robot poses (statics shapes of random tendon tensions, one coil at a time) against the truth:
 joint direction error, tip RMSE, and the paper's position RMSE over the pivots and the tip.
-Then the coil schedules: rates for 10 and 30 modules (the default 10 ms bus per sensor, which
+The same units calibrated on a rig tilted 60° ("rig60", beyond the paper: gravity off the
+coil's axis makes the boards' turn observable).  Then the coil schedules: rates for 10 and 30 modules (the default 10 ms bus per sensor, which
 reproduces the paper's ~80 ms a joint, and a 1 ms bus), and the accuracy of each on the same
 held-out poses with the fitted physics estimator.
 
@@ -110,6 +111,36 @@ def main():
                 "default": model.default == name}
         if labels == "exact":
             physics = model.physics
+    # beyond the paper: the same units calibrated on a rig tilted 60° (the boards' turn
+    # becomes observable); physics only
+    tilt = np.array([60 * DEG, 0.0])
+    cols, _ = simulate_rig(spec, units, [1], waypoints=wp_train, rig_tilt=tilt, seed=11)
+    write_samples(tmp / "train60.csv", *cols)
+    cols, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=wp_cal, rig_tilt=tilt,
+                           seed=12)
+    write_samples(tmp / "cal60.csv", *cols)
+    model60, wall, cpu = timed(lambda: fit_model(spec, read_samples(tmp / "train60.csv"),
+                                                 read_samples(tmp / "cal60.csv"),
+                                                 learned=False, rig_tilt=tilt))
+    est, ewall, ecpu = timed(lambda: model60.estimate(held))
+    th, la = est.theta.reshape(m, n), est.lam.reshape(m, n)
+    shape = chain_shape(kin, th, la)
+    pts = np.concatenate([shape.pivots, shape.tip[:, None]], axis=1)
+    pts0 = np.concatenate([truth.pivots, truth.tip[:, None]], axis=1)
+    results["estimators"]["physics/rig60"] = {
+        "direction_rms_deg": direction_rms(th, la, th0, la0),
+        "direction_p95_deg": float(np.degrees(np.percentile(np.arccos(np.clip(np.sum(
+            direction(th, la) * direction(th0, la0), -1), -1, 1)), 95))),
+        "tip_rmse_mm": float(np.sqrt(np.mean(np.sum((shape.tip - truth.tip) ** 2, 1))) * 1e3),
+        "position_rmse_mm": float(np.sqrt(np.mean(np.sum((pts - pts0) ** 2, -1))) * 1e3),
+        "held_out_score_deg": model60.scores.get("physics"),
+        "fit_wall_s": wall, "fit_cpu_s": cpu,
+        "estimate_ms_per_reading_batch": ewall / m * 1e3,
+        "estimate_cpu_ms_per_reading_batch": ecpu / m * 1e3,
+        "estimate_ms_single_reading": float("nan"),
+        "estimate_cpu_ms_single_reading": float("nan"), "default": True,
+        "board_turn_sigma_deg": float(np.median([f["mount_turn_sigma_deg"]
+                                                 for f in model60.fits.values()]))}
     # what the crooked boards leave: each board's turn about its axis
     results["mount_turn_deg_rms"] = float(np.degrees(np.sqrt(np.mean(
         [u.mount[2] ** 2 for u in units.units]))))

@@ -92,3 +92,19 @@ def test_calibration_with_every_nuisance(tmp_path):
     nominal = PhysicsEstimator(SPEC).estimate(test.field, test.joint)
     err0 = direction_error(nominal.theta, nominal.lam, truth[:, 3], truth[:, 4])
     assert np.sqrt(np.mean(err ** 2)) < 1 * DEG < 2 * DEG < np.sqrt(np.mean(err0 ** 2))
+
+
+def test_a_tilted_rig_sees_the_boards_turn(tmp_path):
+    """Upright, gravity lies along the coil's axis and a board's turn about its axis is
+    invisible; on a rig tilted 60° the fit recovers it."""
+    from dataclasses import replace
+    units = draw_units(1, Nuisances(), np.random.default_rng(4))
+    u = replace(units.units[0], mount=np.array([0.01, -0.02, 3 * DEG]))
+    units = type(units)((u,), units.hard_iron)
+    tilt = np.array([60 * DEG, 0.0])
+    cols, _ = simulate_rig(SPEC, units, [1], waypoints=30, seed=5, rig_tilt=tilt)
+    r = read_samples(write_samples(tmp_path / "rig.csv", *cols))
+    fit = fit_unit(SPEC, r.field, r.accel, r.t, rig_tilt=tilt + u.rest_tilt)
+    assert fit.success
+    assert fit.sigma["mount_z"] < 0.3 * DEG
+    assert abs(fit.unit.mount[2] - 3 * DEG) < 0.5 * DEG

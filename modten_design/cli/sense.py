@@ -30,6 +30,9 @@ def register(sub):
     f.add_argument("--labels", choices=("exact", "published"), default="exact",
                    help="gravity labels: the exact inverse of the minimal rotation, or the "
                         "paper's atan2(-rx rz, ry)")
+    f.add_argument("--rig-tilt-deg", type=float, metavar="DEG",
+                   help="the rig tilted on purpose by DEG about the lower segment's x axis "
+                        "(60 makes the boards' turn observable; default: upright)")
     f.add_argument("--no-learned", action="store_true", help="fit the physics estimator only")
     f.add_argument("--onnx", metavar="FILE", help="also export the MLP as ONNX (needs onnx)")
     f.add_argument("-o", "--output", required=True, metavar="MODEL.json")
@@ -62,6 +65,8 @@ def register(sub):
     m.add_argument("--poses", type=count_arg(100000, 1), default=40,
                    help="robot poses (statics shapes for random tensions)")
     m.add_argument("--ideal", action="store_true", help="no nuisances and no noise")
+    m.add_argument("--rig-tilt-deg", type=float, metavar="DEG",
+                   help="rig sets from a rig tilted by DEG about the lower segment's x axis")
     m.add_argument("--seed", type=count_arg(2 ** 31), default=0)
     m.add_argument("--force", action="store_true", help="overwrite outputs")
     m.set_defaults(func=run_simulate)
@@ -78,6 +83,17 @@ def register(sub):
 def _spec(robot_path):
     from ..sensing import SensingSpec, load_sensing
     return load_sensing(robot_path) if robot_path else SensingSpec()
+
+
+def _rig_tilt(deg):
+    import math
+
+    from ..errors import ParameterError
+    if deg is None:
+        return None
+    if not math.isfinite(deg) or not 0.0 <= deg <= 90.0:
+        raise ParameterError(f"--rig-tilt-deg must be within 0–90, got {deg}")
+    return [math.radians(deg), 0.0]
 
 
 def run_fit(args):
@@ -97,7 +113,8 @@ def run_fit(args):
     spec = _spec(args.robot)
     train = read_samples(args.train, mag_range=spec.mag_range)
     cal = read_samples(args.cal, mag_range=spec.mag_range) if args.cal else None
-    model = fit_model(spec, train, cal, label_method=args.labels, learned=not args.no_learned)
+    model = fit_model(spec, train, cal, label_method=args.labels, learned=not args.no_learned,
+                      rig_tilt=_rig_tilt(args.rig_tilt_deg))
     if args.onnx:
         if model.learned is None:
             from ..errors import ParameterError
@@ -111,8 +128,8 @@ def run_fit(args):
               "board tilt)")
     for j, fit in sorted(model.fits.items(), key=lambda kv: int(kv[0])):
         print(f"  joint {j}: labels moved {fit['label_shift_deg']:.2f} deg by the fitted "
-              f"mounting, field residual {fit['field_rms_ut']:.2f} uT, board turn about the "
-              f"axis unobserved (sigma {fit['mount_turn_sigma_deg']:.1f} deg)")
+              f"mounting, field residual {fit['field_rms_ut']:.2f} uT, board's turn about its "
+              f"axis sigma {fit['mount_turn_sigma_deg']:.1f} deg (prior 2.0: unobserved)")
     print(f"default estimator: {model.default}")
     print(f"wrote {args.output}" + (f" and {args.onnx}" if args.onnx else ""))
     return 0
@@ -203,10 +220,11 @@ def run_simulate(args):
     rng = np.random.default_rng(args.seed)
     n = robot.n_modules
     units = draw_units(n, nu, rng)
+    tilt = _rig_tilt(args.rig_tilt_deg)
     train, _ = simulate_rig(spec, units, [1], waypoints=args.train_waypoints, nuisances=nu,
-                            seed=args.seed + 1)
+                            rig_tilt=tilt, seed=args.seed + 1)
     cal, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=args.cal_waypoints,
-                          nuisances=nu, seed=args.seed + 2)
+                          nuisances=nu, rig_tilt=tilt, seed=args.seed + 2)
     q = statics_poses(robot, args.poses, rng)
     kin = Kinematics(robot)
     rob = simulate_robot(spec, units, kin, q, nuisances=nu, seed=args.seed + 3)
@@ -222,8 +240,9 @@ def run_simulate(args):
         atomic_write(paths[key], text, force=args.force)
     print(f"{robot.name}: {n} joints, {'no nuisances' if args.ideal else 'with nuisances'} "
           f"(seed {args.seed})")
-    print(f"  train.csv: joint 1 on the rig, {args.train_waypoints} waypoints")
-    print(f"  cal.csv: every joint on the rig, {args.cal_waypoints} waypoints each")
+    where = f"a rig tilted {args.rig_tilt_deg:g}°" if tilt else "the upright rig"
+    print(f"  train.csv: joint 1 on {where}, {args.train_waypoints} waypoints")
+    print(f"  cal.csv: every joint on {where}, {args.cal_waypoints} waypoints each")
     print(f"  robot.csv: {m} statics poses, one coil at a time; truth.csv: their angles, tips")
     print(f"wrote {folder}")
     return 0

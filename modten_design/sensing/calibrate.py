@@ -40,6 +40,7 @@ SCALE_PRIOR = 0.003         #: 1-σ of a waypoint's field scale beyond the drift
 DRIFT_PRIOR = 0.05          #: 1-σ of the gain's linear drift over the wobble (heating)
 SIGMA_FIELD = 0.1e-6        #: assumed noise of a debiased field (mean of ~10 samples), T
 SIGMA_ACCEL = 0.01          #: assumed noise of a mean accelerometer reading, m/s²
+MAX_RESIDUAL = 1.0e-6      #: a fit leaving more field residual (RMS, T) has failed
 NU = len(PARAM_NAMES)
 
 
@@ -94,7 +95,8 @@ class UnitFit:
 
 
 def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
-             label_method: str = "exact", rig_tilt=None, max_nfev: int = 200) -> UnitFit:
+             label_method: str = "exact", rig_tilt=None, rig_sigma: float = 0.05 * DEG,
+             max_nfev: int = 200) -> UnitFit:
     """Fit one unit pair's calibration from its rig wobble.
 
     Parameters
@@ -111,8 +113,10 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
     label_method : {"exact", "published"}
         How the starting angles are read from gravity (the fit moves them).
     rig_tilt : ndarray, shape (2,), optional
-        The rig's known rest tilt (rotation vector x, y), rad: held there (σ 0.05°) instead
-        of fitted.  :func:`~modten_design.sensing.model.fit_model` takes it from the mean of
+        The rig's rest tilt (rotation vector x, y), rad, known to ``rig_sigma``: a rig tilted
+        on purpose (a wedge) makes the board's turn about its axis observable, since gravity
+        is then no longer along the coil's axis.  Without it the rig stands upright (prior
+        :data:`PRIORS`).  :func:`~modten_design.sensing.model.fit_model` takes it from the mean of
         every unit's first fit in the same rig: the rig's tilt trades against the coil's, and
         one rig shared by many units pins it down.
 
@@ -128,14 +132,18 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
         raise DataError(f"joint {joint}: a calibration needs at least 8 waypoints, got {m}")
     if field.shape != (m, 3) or accel.shape != (m, 3):
         raise ParameterError("field and accel must both have shape (m, 3)")
-    th, la = gravity_labels(accel, spec, method=label_method)
+    if rig_tilt is not None and np.linalg.norm(rig_tilt) > 1 * DEG:
+        th, la = corrected_labels(spec, UnitCalibration(rest_tilt=np.asarray(rig_tilt, float)),
+                                  accel)
+    else:
+        th, la = gravity_labels(accel, spec, method=label_method)
     q0 = coordinates_of(th, la)
     g = float(np.median(np.linalg.norm(accel, axis=1)))
 
     centre, priors = np.zeros(NU), PRIORS.copy()
     if rig_tilt is not None:
         centre[11:13] = np.asarray(rig_tilt, float)
-        priors[11:13] = 0.05 * DEG
+        priors[11:13] = rig_sigma
     t = np.zeros(m) if t is None else np.asarray(t, float)
     span = max(float(np.ptp(t)), 1e-9)
     tau = (t - t.mean()) / span                  # −½ … ½ over the wobble
@@ -188,11 +196,17 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
                                        ** 2)))
     rms = float(np.sqrt(np.mean((sol.fun[:3 * m] * SIGMA_FIELD) ** 2)))
     ok = bool(sol.success) and sol.status > 0
+    message = str(sol.message)
+    if rms > MAX_RESIDUAL:
+        ok = False
+        message = (f"the model does not explain this wobble: field residual {rms * 1e6:.2f} µT "
+                   f"RMS (noise ~{SIGMA_FIELD * 1e6:.1f} µT): another coil, a loose board, or "
+                   "a wrong rig tilt")
     return UnitFit(int(joint), cal, dict(zip(PARAM_NAMES, sig.tolist())), q, float(shift),
-                   rms, ok, str(sol.message), int(sol.nfev))
+                   rms, ok, message, int(sol.nfev))
 
 
-def corrected_labels(spec: SensingSpec, unit: UnitCalibration, accel, *, iterations: int = 6):
+def corrected_labels(spec: SensingSpec, unit: UnitCalibration, accel, *, iterations: int = 10):
     """Gravity labels with a unit's fitted board mounting and rig tilt removed.
 
     Solves ``joint_accel(q, unit) = accel`` for each reading's tilt coordinates by
@@ -200,10 +214,15 @@ def corrected_labels(spec: SensingSpec, unit: UnitCalibration, accel, *, iterati
     not see, stays in).  Returns (θ, λ), rad, shape (m,).
     """
     from .joint import angles_of
+    from .simulate import random_tilts
     a = np.asarray(accel, float)
-    th, la = gravity_labels(a, spec)
-    q = coordinates_of(th, la)
     g = np.linalg.norm(a, axis=1)
+    # start: the nearest of a grid of bends up to 70° (in a tilted rig the upright labels
+    # are tens of degrees off)
+    grid = np.vstack([np.zeros((1, 2)), random_tilts(4000, 70 * DEG,
+                                                     np.random.default_rng(0))])
+    ga = joint_accel(spec, grid, unit, g=1.0)
+    q = grid[np.argmax((a / g[:, None]) @ ga.T, axis=1)]
     h = 1e-7
     for _ in range(iterations):
         r = joint_accel(spec, q, unit, g=1.0) - a / g[:, None]

@@ -139,7 +139,7 @@ def _split(n: int, rng):
 
 def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *,
               label_method: str = "exact", learned: bool = True, rig_pass: bool = True,
-              seed: int = 0, **mlp_options) -> SensingModel:
+              rig_tilt=None, seed: int = 0, **mlp_options) -> SensingModel:
     """Fit both estimators from rig sets.
 
     Parameters
@@ -157,6 +157,11 @@ def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *
     rig_pass : bool
         With three or more units from the same rig, fit the rig's tilt once from all of them
         and refit each unit with it (twice the work, about half the calibration error).
+    rig_tilt : ndarray, shape (2,), optional
+        A rig tilted on purpose: the lower segment's rotation vector (x, y) from upright,
+        rad, known to about 1°.  Gravity then no longer lies along the coil's axis and the
+        boards' turn about their axes becomes observable (60°: to ~0.1°).  None: upright, as
+        published.
     """
     if label_method not in LABEL_METHODS:
         raise ParameterError(f"label_method must be one of {LABEL_METHODS}, got "
@@ -173,19 +178,21 @@ def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *
             jobs.append((readings, j, sel[fit_idx], sel[hold_idx]))
     # one rig for all units: its tilt is the mean of the units' first fits (each alone
     # trades it against its coil's tilt), then every unit is fitted again with it held
-    rig_tilt = None
+    nominal = None if rig_tilt is None else np.asarray(rig_tilt, float)
+    held_tilt, sigma = nominal, 1.0 * np.pi / 180
     if rig_pass and len(jobs) >= 3:
         first = []
         for rd, j, rows, _ in jobs:
             r = rd.where(rows)
             first.append(fit_unit(spec, r.field, r.accel, r.t, joint=j,
-                                  label_method=label_method).unit.rest_tilt)
-        rig_tilt = np.mean(first, axis=0)
+                                  label_method=label_method, rig_tilt=nominal,
+                                  rig_sigma=sigma).unit.rest_tilt)
+        held_tilt, sigma = np.mean(first, axis=0), 0.05 * np.pi / 180
     units, fits, held = {}, {}, []
     for readings, j, fit_rows, hold_rows in jobs:
         r = readings.where(fit_rows)
         fit = fit_unit(spec, r.field, r.accel, r.t, joint=j, label_method=label_method,
-                       rig_tilt=rig_tilt)
+                       rig_tilt=held_tilt, rig_sigma=sigma)
         if not fit.success:
             raise DataError(f"joint {j}: the calibration did not converge ({fit.message})",
                             path=readings.source)
@@ -201,13 +208,18 @@ def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *
                                                          for u in units.values()]))))
     physics = PhysicsEstimator(spec, units, generic)
     net = None
+    def labels(accel):
+        if nominal is None:
+            return gravity_labels(accel, spec, method=label_method)
+        return corrected_labels(spec, UnitCalibration(rest_tilt=nominal), accel)
+
     if learned:
-        th, la = gravity_labels(train.accel, spec, method=label_method)
+        th, la = labels(train.accel)
         net = LearnedEstimator.fit(train.field, direction(th, la), seed=seed, **mlp_options)
         if cal is not None:
             for j in cal.joints:
                 sel = cal.joint == j
-                th, la = gravity_labels(cal.accel[sel], spec, method=label_method)
+                th, la = labels(cal.accel[sel])
                 net.fit_correction(j, cal.field[sel], direction(th, la))
     scores = {}
     if held:

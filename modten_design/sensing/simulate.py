@@ -9,7 +9,7 @@ per sample: magnetometer noise and 0.15 µT quantisation, accelerometer noise.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -129,7 +129,7 @@ def _phase_samples(spec, nuisances, rng, t0, n_samples, clean, ambient, drift0, 
 
 def simulate_rig(spec: SensingSpec, units: SimulatedUnits, joints, *, waypoints: int = 100,
                  runs: int = 1, samples: int = 10, max_bend: float = 30 * DEG,
-                 nuisances: Nuisances = Nuisances(), seed=0):
+                 nuisances: Nuisances = Nuisances(), rig_tilt=None, seed=0):
     """Rig wobbles: each joint's unit pair on a two-segment rig, lower segment upright.
 
     Parameters
@@ -142,6 +142,9 @@ def simulate_rig(spec: SensingSpec, units: SimulatedUnits, joints, *, waypoints:
         Random waypoints per run, runs per joint, samples per phase.
     max_bend : float
         Largest bend of a waypoint, rad.
+    rig_tilt : ndarray, shape (2,), optional
+        The rig tilted on purpose (rotation vector x, y of the lower segment from upright),
+        rad, on top of the units' drawn rig error.
 
     Returns
     -------
@@ -162,14 +165,14 @@ def simulate_rig(spec: SensingSpec, units: SimulatedUnits, joints, *, waypoints:
         for run in range(1, runs + 1):
             earth = _earth(nuisances, rng)
             q = random_tilts(waypoints, max_bend, rng)
-            rest = cal.rest_tilt
+            rest = cal.rest_tilt + (0.0 if rig_tilt is None else np.asarray(rig_tilt, float))
             R_rest = rotation_matrices(tilt_vector(rest))
             t, drift = 0.0, np.zeros(3)
             for w in range(waypoints):
                 R = rotation_matrices(tilt_vector(q[w]))
                 _, read = sensor_pose(spec, cal, R)
                 ambient = read @ (R_rest.T @ earth) + units.hard_iron[int(j) - 1]
-                acc = joint_accel(spec, q[w], cal)
+                acc = joint_accel(spec, q[w], replace(cal, rest_tilt=rest))
                 t += 0.5                                   # the tendons move, settle
                 ts, mag, a, drift = _phase_samples(spec, nuisances, rng, t + settle_off,
                                                    samples, 0.0, ambient, drift, acc)
