@@ -886,6 +886,8 @@ for id, text, names in [
         ("not-utf8", SENSE_OK.encode() + b"\xff\n", r"s\.csv")]:
     case(f"sense-fit-{id}", ["sense", "fit", "s.csv", "-o", "m.json"], {"s.csv": text}, names)
 case("sense-fit-missing", ["sense", "fit", "none.csv", "-o", "m.json"], {}, "none.csv")
+case("sense-fit-rig-tilt", ["sense", "fit", "s.csv", "--rig-tilt-deg", "120", "-o", "m.json"],
+     {"s.csv": SENSE_OK}, "--rig-tilt-deg")
 case("sense-fit-output-exists", ["sense", "fit", "s.csv", "-o", "m.json"],
      {"s.csv": SENSE_OK, "m.json": "{}"}, "m.json")
 case("sense-fit-bad-sensing", ["sense", "fit", "s.csv", "--robot", "r.toml", "-o", "m.json"],
