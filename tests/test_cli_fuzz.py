@@ -614,7 +614,7 @@ for id, extra, names in [
         ("chord-tiny", ["--chord-tol", "1e-6"], "--chord-tol"),
         ("chord-zero", ["--chord-tol", "0"], "--chord-tol"),
         ("chord-nan", ["--chord-tol", "nan"], "--chord-tol"),
-        ("chord-huge", ["--chord-tol", "1e300"], "--chord-tol .* above the coarsest"),
+        ("chord-huge", ["--chord-tol", "1.5"], "--chord-tol .* above the coarsest"),
         ("neck-negative", ["--neck", "-1"], "neck"),
         ("neck-zero", ["--neck", "0"], "neck"),
         ("neck-nan", ["--neck", "nan"], "neck"),
@@ -682,6 +682,8 @@ catalog_case("geometry-scalar", C.split("[geometry]")[0] + "geometry = 5\n", "ge
 catalog_case("geometry-string", sub(C, "end_diameter_mm = 12.0", 'end_diameter_mm = "12"'),
              "end_diameter_mm")
 catalog_case("not-utf8", C.encode() + b"# \xff\n", "c.toml")
+catalog_case("geometry-neck-wider", sub(C, "end_diameter_mm = 12.0", "end_diameter_mm = 5.0"),
+             r"c\.toml: \[geometry\]: .*\(with the neck 3 mm of necks_mm\)$")
 catalog_case("report-exists", C, "catalog_report.json", [],
              {"out": None, "out/catalog_report.json": "{}"})
 catalog_case("stl-exists", C, "joint_neck_3.00mm.stl", [],

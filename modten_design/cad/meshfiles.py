@@ -234,7 +234,8 @@ def load_catalog(path) -> tuple[dict, list[HourglassJoint]]:
     joints = []
     for neck in necks:
         try:
-            joints.append(HourglassJoint.from_mm_dict({**geometry, "neck_diameter_mm": neck}))
-        except ParameterError as exc:
-            raise DataError(f"{exc}", path=path) from None
+            joints.append(HourglassJoint.from_mm_dict({**geometry, "neck_diameter_mm": neck},
+                                                      source=src, where="[geometry]"))
+        except (ParameterError, GeometryError) as exc:   # they name the file and table
+            raise DataError(f"{exc} (with the neck {neck:g} mm of necks_mm)") from None
     return settings, joints

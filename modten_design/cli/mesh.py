@@ -17,8 +17,9 @@ from ..units import DEG, MM
 from ._common import RawDefaultsFormatter, atomic_write, check_writable, lazy_help, \
     parse_assignments, print_json
 
-#: Coarsest chord tolerance, mm: a tenth of the narrowest neck of the law's range (3 mm).
-_MAX_CHORD_TOL_MM = 0.3
+#: Coarsest chord tolerance, mm (as a catalog's chord_tolerance_mm): a facet a millimetre
+#: off the surface of a 3-7 mm neck makes another joint.
+_MAX_CHORD_TOL_MM = 1.0
 
 # option name -> HourglassJoint field (all mm on the command line)
 _GEOMETRY_OPTIONS = {
