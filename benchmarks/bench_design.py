@@ -3,8 +3,15 @@ necks), continuous necks and a 9-entry catalog with at most 3 types (local searc
 both), and the two robust options (continuous, with their errors under ±0.1 mm measured by
 independent forward solves).  Prints a table and writes benchmarks/results/design.json.
 
-Run: python benchmarks/bench_design.py
-Goals: continuous <= 2 s; catalog, at most 3 types, <= 10 s.
+Then the bundled tasks under print tolerance (``--tasks`` runs only these): for
+examples/reach_switch.toml and examples/grasp_sphere.toml, the default design and the robust
+one (``robust="yield"``): wall and CPU time, nominal errors, the Monte Carlo yield (95 % CI)
+and p95 per target on the same seeded prints for both (common random numbers: the design's
+seed and sample count), and the yield after re-tuning the free tension to each print.
+
+Run: python benchmarks/bench_design.py [--tasks] [--samples N]
+Goals: continuous <= 2 s; catalog, at most 3 types, <= 10 s; a robust design of a bundled
+task <= 60 s and its p95 never above the default's on any target.
 """
 import itertools
 import json
@@ -19,7 +26,7 @@ from modten_design.inverse import LoadCase, PointTarget
 from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
 from modten_design.statics import solve_shape
 from modten_design.stiffness import StiffnessLaw
-from modten_design.units import MM
+from modten_design.units import DEG, MM
 
 LAW = StiffnessLaw("power", (0.347, 1.6), (3.0 * MM, 7.0 * MM))   # ~2 -> 8 N·mm/deg
 
@@ -79,7 +86,68 @@ def run(label, true, measure=False, **kw):
             "robust_rounds": d.stats.robust_rounds}
 
 
+def task_row(path, robust, samples):
+    from modten_design.design import design_task, load_task
+
+    task = load_task(path)
+    t0, c0 = time.perf_counter(), time.process_time()
+    d = design_task(task, monte_carlo=samples, robust=robust, seed=0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    y = d.yield_report
+    conv = [1 / DEG if u == "rad" else 1 / MM for u in y.units]
+    return {"task": task.name, "run": robust or "default", "time_s": wall, "cpu_s": cpu,
+            "success": d.success, "necks_mm": d.necks_mm.round(3).tolist(),
+            "free_tensions_n": d.free_tensions, "method": d.stats.method,
+            "targets": y.labels, "units": ["deg" if u == "rad" else "mm" for u in y.units],
+            "nominal": [float(v * c) for v, c in zip(y.nominal, conv)],
+            "p95": [float(v * c) for v, c in zip(y.p95, conv)],
+            "yield": y.yield_rate, "yield_ci95": list(y.interval), "samples": y.samples,
+            "yield_after_retune": y.retune_yield, "stages": d.stats.stages}
+
+
+def tasks(samples=200):
+    """Default vs robust on the bundled tasks (the same prints for both)."""
+    from modten_design.resources import bundled_path
+
+    ex = bundled_path("examples")
+    rows = []
+    for name in ("reach_switch.toml", "grasp_sphere.toml"):
+        for robust in (None, "yield"):
+            r = task_row(ex / name, robust, samples)
+            rows.append(r)
+            print(f"{r['task']:14s} {r['run']:8s} {r['time_s']:7.1f} s wall {r['cpu_s']:7.1f} s "
+                  f"CPU  yield {100 * r['yield']:5.1f} % (CI {100 * r['yield_ci95'][0]:.1f}–"
+                  f"{100 * r['yield_ci95'][1]:.1f}, {r['samples']} prints)  after re-tune "
+                  f"{100 * (r['yield_after_retune'] or 0):5.1f} %  necks {r['necks_mm']}",
+                  flush=True)
+            for lab, u, nom, p in zip(r["targets"], r["units"], r["nominal"], r["p95"]):
+                print(f"    {lab:24s} nominal {nom:8.3f} {u:3s}  p95 {p:8.3f} {u}")
+    print(f"\n{'task':14s} {'target':24s} {'p95 default':>12s} {'p95 robust':>12s}")
+    ok = True
+    for a, b in zip(rows[0::2], rows[1::2]):
+        for lab, u, pa, pb in zip(a["targets"], a["units"], a["p95"], b["p95"]):
+            ok &= pb <= pa + 1e-9
+            print(f"{a['task']:14s} {lab:24s} {pa:9.3f} {u:3s} {pb:9.3f} {u}")
+    slow = max(r["time_s"] for r in rows[1::2])
+    print(f"robust p95 never above the default's: {ok}; slowest robust design {slow:.1f} s "
+          "(goal <= 60 s; the machine may be shared: compare the CPU column)")
+    return rows
+
+
 def main():
+    import sys
+
+    samples = 200
+    if "--samples" in sys.argv:
+        samples = int(sys.argv[sys.argv.index("--samples") + 1])
+    task_rows = tasks(samples)
+    out = Path(__file__).parent / "results" / "design_tasks.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"goals": {"robust_s": 60.0}, "rows": task_rows}, indent=2,
+                              default=float) + "\n")
+    print(f"wrote {out}")
+    if "--tasks" in sys.argv:
+        return
     cont = robot([7, 7, 6.5, 6, 5, 5, 4.5, 4, 3.5, 3.5])
     three = robot([7, 7, 7, 5, 5, 5, 3.5, 3.5, 3.5, 3.5])
     cat = np.arange(3.0, 7.01, 0.5) * MM

@@ -129,11 +129,11 @@ for key in ("catalog", "max_types", "sections", "tolerance", "direction_toleranc
 # %% [markdown]
 # `design_task` runs `design_necks` with the file's options; we keep it quick with the local
 # catalog search only (the file also asks for bonmin, a mixed-integer solver, for
-# comparison) and 20 Monte Carlo samples for the tolerance report.
+# comparison) and 60 simulated prints for the tolerance and yield reports.
 
 # %%
 t = time.perf_counter()
-design = design_task(task, monte_carlo=20, discrete="local")
+design = design_task(task, monte_carlo=60, discrete="local")
 print(f"designed in {time.perf_counter() - t:.1f} s ({design.stats['statics_solves']} forward "
       f"solves, method {design.stats['method']!r}, start {design.stats['init']!r})")
 print("success:", design.success, design.reason)
@@ -153,13 +153,17 @@ for i, (ax, case) in enumerate(zip(np.atleast_1d(axes), task.cases)):
 plt.show()
 
 # %% [markdown]
-# ## 3. Continuous first, then the catalog, and a warning about local minima
+# ## 3. Continuous first, then the catalog, and how the stages report
 #
 # Without the catalog the optimiser finds necks anywhere in 3–7 mm (here three section
 # values); the catalog design is the best catalog combination near it, with the free
-# tension re-tuned. The problem is a nonlinear program, solved by a local method (IPOPT):
-# from a poor start it can settle in a local minimum far from the target. It then says so
-# (`success=False` and a reason): never take a design without reading `success`.
+# tension re-tuned. The problem is a nonlinear program, solved by a local method (IPOPT)
+# from forward-solved shapes. A start whose shape pierces the box (the robot's necks at the
+# middle of the tension range, 2.6 N, curl the tip into it) leaves IPOPT infeasible, so the
+# free tension of a start is screened by forward solves first, and other neck starts are
+# screened when IPOPT still fails. `design.stats.stages` says in plain words what each
+# stage did, and what was used when one failed; never take a design without reading
+# `success`.
 
 # %%
 t = time.perf_counter()
@@ -176,7 +180,9 @@ t = time.perf_counter()
 d_bad = design_necks(uniform, task.cases, **opts, tolerance_report=False)
 print(f"\nfrom uniform 5 mm necks ({time.perf_counter() - t:.1f} s): success {d_bad.success}, "
       f"section necks {np.round(d_bad.necks_mm[[0, 3, 6]], 2).tolist()} mm")
-print("reason:", d_bad.reason)
+print("reason:", d_bad.reason or "-")
+for line in design.stats.stages + d_bad.stats.stages:
+    print(" ", line)
 
 # %% [markdown]
 # ## 4. What the print tolerance does
@@ -253,7 +259,51 @@ for trial in range(8):
 print(f"all targets met after re-tuning in {met} of 8 simulated prints")
 
 # %% [markdown]
-# ## 6. Another task: wrap a sphere
+# ## 6. Will the print hit the switch? The yield report
+#
+# Every design carries a yield report (`design.yield_report`): the share of simulated
+# prints (each neck off by a uniform ±0.1 mm, the same seeded prints for every design
+# compared) that meet every target, with its 95 % confidence interval and the sample count;
+# per target the error that 90 % of the prints stay within, which necks' tolerance drives it
+# (from the exact first-order sensitivities of the equilibrium, casadi's derivatives, no
+# step size), and the yield after re-tuning the free tension to each print (Gauss–Newton
+# steps, each a forward solve). Below the asked yield it names the levers, with numbers: the
+# print tolerance that would reach it, which necks to measure and sort.
+
+# %%
+from modten_design.plotting.design import plot_yield
+
+y = design.yield_report
+print(y.table())
+plot_yield(y)
+plt.show()
+
+# %% [markdown]
+# ## 7. Selective assembly: print spares, measure, assign
+#
+# The levers above say which necks matter. Printing spares and measuring every neck
+# (calipers) gives a pool of parts; `assign_parts` puts each measured part where it does the
+# least harm: a linear assignment on the separable part of the design's first-order
+# objective, then swaps on its full quadratic, then forward solves. Here the measured parts
+# are simulated (three prints per module, each within ±0.1 mm of its type's neck); the table
+# compares the parts taken in the order they were printed with the assignment, and with the
+# expectation of a random assignment. `modten assemble TASK.toml DESIGN.json PARTS.toml` does
+# the same from a parts file (docs/formats.md).
+
+# %%
+from modten_design.design import MeasuredPart, assign_parts
+
+rng = np.random.default_rng(5)
+parts = [MeasuredPart(f"J{k * design.necks.size + i + 1:02d}",
+                      neck=d + rng.uniform(-0.1, 0.1) * MM, type=design.type_choice[i])
+         for k in range(3) for i, d in enumerate(design.necks)]
+assembly = assign_parts(design.robot, task.cases, parts, free_tensions=design.free_tensions,
+                        type_choice=design.type_choice, tolerance=task.options["tolerance"],
+                        direction_tolerance=task.options["direction_tolerance"])
+print(assembly.table())
+
+# %% [markdown]
+# ## 8. Another task: wrap a sphere
 #
 # The paper's second demo grasps a sphere of about 12 cm. In `examples/grasp_sphere.toml`
 # the sphere is a real obstacle of the load case (frictionless contact, no penetration) and
@@ -275,7 +325,7 @@ plot_design_case(grasp, 0, case=grasp_task.cases[0], view="planar")
 plt.show()
 
 # %% [markdown]
-# ## 7. Hand the design to printing
+# ## 9. Hand the design to printing
 #
 # The designed robot is a robot file like any other; notebook 04 turns it into STL files.
 # Here we only write it to a temporary folder and list its joint set.
@@ -299,8 +349,8 @@ assert np.allclose(again.necks, design.necks)
 #   for everything else (contact, keep-outs, several cases, free tensions, catalogs).
 # - The optimiser is local: read `success` and `reason`, and try another start when it fails.
 # - A design that meets its targets to 0.02 mm nominally can miss them by centimetres after
-#   a ±0.1 mm print; keep a free tension to re-tune, and read the tolerance report before
-#   printing.
+#   a ±0.1 mm print: read the yield report before printing; keep a free tension to re-tune,
+#   print spares of the necks that drive the error and assign them by measurement.
 
 # %%
 print(f"notebook ran in {time.perf_counter() - _t0:.1f} s")

@@ -40,9 +40,14 @@ def test_continuous_stage_meets_reach_switch(reach):
     assert box.detail["clearance_mm"] >= 5.0 - 1e-6
 
 
-def test_continuous_stage_meets_the_sphere_grasp():
+@pytest.fixture(scope="module")
+def grasp():
     task = load_task(ROOT / "examples" / "grasp_sphere.toml")
-    d = design_task(task, tolerance_report=False)
+    return task, design_task(task, tolerance_report=False)
+
+
+def test_continuous_stage_meets_the_sphere_grasp(grasp):
+    task, d = grasp
     assert d.success, d.message
     assert d.stats.attempts[0].ipopt_success and d.stats.attempts[0].met
     gaps = d.cases[0].errors[0].detail["gaps_mm"]
@@ -141,3 +146,28 @@ def test_exact_sensitivities_match_forward_differences(reach):
                   check.at(necks, {"press": {"T1": 0.86 - ht}}, q0).cases).v0
     np.testing.assert_allclose(S.J_free[:, 0], (vp - vm) / (2 * ht), rtol=1e-4,
                                atol=1e-4 * np.max(np.abs(S.J_free)))
+
+
+def test_first_order_model_with_lift_off_matches_forward_prints_of_the_grasp(grasp):
+    # the grasp's five contacts: a print may lift a segment off the sphere (its contact
+    # force would turn negative); the first-order model solves that complementarity problem
+    from modten_design.design.sensitivity import LinearModel, forward_errors
+    from modten_design.design.yields import print_offsets
+
+    task, d = grasp
+    robot = task.robot.with_(stiffness_law=task.robot.law())
+    pcs = [prepare_case(robot, c) for c in task.cases]
+    bl = d.bend_limit
+    check = ForwardCheck(robot, pcs, 0.5 * MM, 1 * DEG, bl)
+    necks, free = d.necks, d.free_tensions
+    base = check.at(necks, free)
+    S = SensitivityModel(pcs, robot.law(), 0.5 * MM, 1 * DEG, bl).at(necks, free, base.cases)
+    assert len(S.contacts) == 1 and np.all(S.contacts[0].lam0 > 0)
+    off = print_offsets(10, 10, 0.1 * MM, seed=0)
+    lin = LinearModel(S).errors(off)
+    q0 = [r.shape for r in base.cases]
+    fwd = np.array([forward_errors(check.at(necks + o, free, q0).cases, bl) for o in off])
+    assert np.max(fwd[:, 0]) > 0.1 * MM       # prints do lose contacts
+    np.testing.assert_allclose(lin[:, 0], fwd[:, 0], rtol=0.25, atol=0.03 * MM)
+    # the bend beyond the limit to first order: within 0.2° (up to 2.5° beyond)
+    np.testing.assert_allclose(lin[:, 1], fwd[:, 1], rtol=0.25, atol=0.2 * DEG)

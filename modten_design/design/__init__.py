@@ -3,8 +3,10 @@
 The pipeline (:mod:`.design`) runs stages (:mod:`.stages`) on the shared equilibrium NLP of
 :mod:`modten_design.inverse`: a closed-form start (:mod:`.closed_form`), the continuous
 optimum, robust refinement (:mod:`.robust`), catalog necks (:mod:`.catalog`), segment lengths
-(:mod:`.lengths`) and the print-tolerance report (:mod:`.tolerance`); the design task file
-(:mod:`.task`) and its options (:mod:`.options`); the results (:mod:`.results`).
+(:mod:`.lengths`), the print-tolerance report (:mod:`.tolerance`), the yield under print
+tolerance (:mod:`.yields`, on the exact sensitivities of :mod:`.sensitivity`), the sampled
+robust stage (:mod:`.robust_yield`) and selective assembly (:mod:`.assembly`); the design
+task file (:mod:`.task`) and its options (:mod:`.options`); the results (:mod:`.results`).
 """
 from .closed_form import (  # noqa: F401
     closed_form_stiffness,
@@ -28,6 +30,17 @@ from .options import (  # noqa: F401
 from .design import (  # noqa: F401
     design_necks,
 )
+from .yields import (  # noqa: F401
+    YieldReport,
+    yield_report,
+    print_offsets,
+)
+from .assembly import (  # noqa: F401
+    MeasuredPart,
+    Assembly,
+    load_parts,
+    assign_parts,
+)
 from .task import (  # noqa: F401
     Task,
     load_task,
@@ -49,6 +62,13 @@ __all__ = [
     'merge_types',
     'DesignOptions',
     'design_necks',
+    'YieldReport',
+    'yield_report',
+    'print_offsets',
+    'MeasuredPart',
+    'Assembly',
+    'load_parts',
+    'assign_parts',
     'Task',
     'load_task',
     'task_from_dict',

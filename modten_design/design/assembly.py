@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..units import DEG, MM, NMM_PER_DEG
-from .sensitivity import SensitivityModel
+from .sensitivity import SensitivityModel, forward_errors
 
 __all__ = ["MeasuredPart", "Assembly", "load_parts", "assign_parts", "RANDOM_ASSIGNMENTS"]
 
@@ -270,11 +270,11 @@ def assign_parts(robot, cases, parts, *, free_tensions=None, tolerance=0.5 * MM,
     base = check.at(design, free_tensions)
     if not all(r.converged for r in base.cases):
         raise ParameterError(f"the designed robot has no equilibrium: {base.message}")
-    S = SensitivityModel(pcs, law, tolerance, direction_tolerance).at(design, free_tensions,
-                                                                     base.cases)
+    S = SensitivityModel(pcs, law, tolerance, direction_tolerance, bl).at(
+        design, free_tensions, base.cases)
     w = np.zeros(S.v0.size)
     for a, b, kind, _l, _u, sc, _e in S.spans:
-        if kind != "keepout":
+        if kind not in ("keepout", "bend"):
             w[a:b] = 1.0 / sc
     A, b0 = S.J_neck * w[:, None], S.v0 * w
     f = _quadratic(A, b0)
@@ -335,8 +335,8 @@ def assign_parts(robot, cases, parts, *, free_tensions=None, tolerance=0.5 * MM,
     ev0 = check.at(dp[naive], free_tensions, q0)
 
     def errs(e):
-        return np.array([x.value for r in e.cases for x in r.errors]) if all(
-            r.converged for r in e.cases) else np.full(len(S.spans), np.inf)
+        fe = forward_errors(e.cases, bl)
+        return np.full(len(S.spans), np.inf) if fe is None else fe
 
     return Assembly([parts[p].id for p in assign], dp[assign], float(ev.objective),
                     float(ev0.objective), float(np.mean(draws)) if draws else math.nan,

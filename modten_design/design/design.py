@@ -377,7 +377,8 @@ def _sensitivity_model(problem):
     if "sensitivity" not in problem.notes:
         o = problem.options
         problem.notes["sensitivity"] = SensitivityModel(problem.prepared, problem.law,
-                                                        o.tolerance, o.direction_tolerance)
+                                                        o.tolerance, o.direction_tolerance,
+                                                        problem.bend_limit)
     return problem.notes["sensitivity"]
 
 
@@ -411,18 +412,23 @@ def _yield(problem, cand, samples):
 def _accept(nominal, robust, o):
     """Keep the robust design only when the sampled check (the same prints) finds it no
     worse on the robust measure and on every target's 95th percentile."""
-    tol = nominal.tolerances
-    mn = measure_of_errors(nominal.errors, tol, o.robust, o.robust_quantile)
-    mr = measure_of_errors(robust.errors, tol, o.robust, o.robust_quantile)
-    p95_ok = bool(np.all(robust.p95 / tol <= nominal.p95 / tol + 1e-9))
+    spans = nominal.spans
+    mn = measure_of_errors(nominal.errors, spans, o.robust, o.robust_quantile)
+    mr = measure_of_errors(robust.errors, spans, o.robust, o.robust_quantile)
+    p95_ok = bool(np.all(robust.p95 <= nominal.p95 * (1 + 1e-9) + 1e-15))
     return (mr <= mn + 1e-12 and p95_ok), mn, mr, p95_ok
 
 
 def _robust_words(o, keep, mn, mr, p95_ok, samples, info) -> str:
     what = ("share of prints missing a target (+10⁻³·p90)" if o.robust == "yield" else
             f"{100 * o.robust_quantile:g} % quantile of the largest error/tolerance")
-    s = (f"robust stage ({o.robust}): pattern search on the first-order model "
-         f"({info['evaluations']} candidates, {info['steps']} steps); sampled check on "
+    search = (f"pattern search on the first-order model ({info['evaluations']} candidates, "
+              f"{info['steps']} steps)")
+    if info.get("flat"):
+        search = ("no search: the first-order model predicts no error from the print "
+                  "tolerance (it holds touching contacts; a print that loses one is only "
+                  "seen by the forward-solved prints)")
+    s = (f"robust stage ({o.robust}): {search}; sampled check on "
          f"{samples} common prints: {what} {mn:.4g} nominal, {mr:.4g} robust")
     if keep:
         return s + ": the robust design is kept"

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..units import MM
-from .sensitivity import LinearModel, tolerance_of
+from .sensitivity import LinearModel, graded, tolerance_of
 from .yields import print_offsets
 
 __all__ = ["RobustMeasure", "robust_search", "ROBUST_SAMPLED", "measure_of_errors"]
@@ -45,12 +45,20 @@ MODEL_SAMPLES = 1000
 CAP = 1e3
 
 
-def measure_of_errors(errors, tol, kind, q) -> float:
-    """The robust measure (lower is better) of sampled errors ``(N, targets)``."""
-    m = np.minimum(np.max(np.asarray(errors) / tol[None, :], axis=1), CAP)
+def measure_of_errors(errors, spans, kind, q) -> float:
+    """The robust measure (lower is better) of sampled errors ``(N, targets)`` in the order
+    of ``spans`` (:class:`~.sensitivity.Sensitivity`)."""
+    errors = np.asarray(errors, float)
+    m = np.minimum(graded(errors, spans), CAP)
     if kind == "yield":
-        return float(np.mean(m > 1.0 + 1e-9) + 1e-3 * np.quantile(m, 0.9))
+        miss = np.any(errors > tolerance_of(spans)[None, :] * (1 + 1e-9), axis=1)
+        return float(np.mean(miss) + 1e-3 * np.quantile(m, 0.9))
     return float(np.quantile(m, q))
+
+
+def p95_of(errors, spans) -> np.ndarray:
+    """Per target the 95th percentile of its error over its scale."""
+    return np.percentile(np.asarray(errors, float), 95, axis=0) / np.array([s[5] for s in spans])
 
 
 @dataclass(eq=False)
@@ -63,6 +71,7 @@ class RobustMeasure:
     q: float
     offsets: np.ndarray
     require_met: bool
+    p95_cap: np.ndarray | None = None
     evals: int = 0
     cache: dict = field(default_factory=dict)
 
@@ -93,8 +102,10 @@ class RobustMeasure:
         out = (math.inf, ev, None)
         if all(r.converged for r in ev.cases):
             S = self.model.at(necks, self._free_dict(T), ev.cases)
-            val = measure_of_errors(LinearModel(S).errors(self.offsets), tolerance_of(S.spans),
-                                    self.kind, self.q)
+            E = LinearModel(S).errors(self.offsets)
+            val = measure_of_errors(E, S.spans, self.kind, self.q)
+            if self.p95_cap is not None and np.any(p95_of(E, S.spans) > self.p95_cap + 1e-9):
+                val = math.inf         # the sampled check would refuse it
             limits_ok = all(e.met for r in ev.cases for e in r.errors if e.kind == "keepout")
             limits_ok = limits_ok and not any(("bend limit" in r.message or "beyond the limit"
                                                in r.message or "unstable" in r.message)
@@ -105,7 +116,7 @@ class RobustMeasure:
         self.cache[key] = out
         return out
 
-    def tune(self, necks, T, q0=None, levels=41, rounds=3):
+    def tune(self, necks, T, q0=None, levels=41, rounds=2):
         """Free tensions for ``necks`` chosen on the first-order model: a Gauss–Newton step
         that restores the nominal targets, then per free tension a scan of ±2 "target
         widths" about it (the change that moves a target by its tolerance) for the best
@@ -119,8 +130,7 @@ class RobustMeasure:
         lo, hi = self.bounds()
         best = (val, ev, T)
         for _ in range(rounds):
-            tol = tolerance_of(S.spans)
-            w = np.array([0.0 if s[2] == "keepout" else 1.0 / s[5] for s in S.spans
+            w = np.array([0.0 if s[2] in ("keepout", "bend") else 1.0 / s[5] for s in S.spans
                           for _k in range(s[1] - s[0])])
             step, *_ = np.linalg.lstsq(S.J_free * w[:, None], -S.v0 * w, rcond=None)
             T_ls = np.clip(T + step, lo, hi)
@@ -129,8 +139,11 @@ class RobustMeasure:
 
             def value(Tc):
                 shift = (Tc - T) @ S.J_free.T
-                return measure_of_errors(target_errors_from(base + shift[None, :], S.spans),
-                                         tol, self.kind, self.q)
+                E = target_errors_from(base + shift[None, :], S.spans)
+                if self.p95_cap is not None and np.any(p95_of(E, S.spans) >
+                                                       self.p95_cap + 1e-9):
+                    return math.inf
+                return measure_of_errors(E, S.spans, self.kind, self.q)
 
             cur_v = value(cur_T)
             for k in range(len(T)):
@@ -162,21 +175,29 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
     n = G.shape[0]
     offsets = print_offsets(n, samples, problem.options.print_tolerance, seed + 104729)
     meas0 = RobustMeasure(problem, model, kind, q, offsets, require_met=False)
-    v_start, ev0, _ = meas0.at(G @ necks_g, T)
-    meas = RobustMeasure(problem, model, kind, q, offsets, require_met=bool(ev0.success))
+    v_start, ev0, S0 = meas0.at(G @ necks_g, T)
+    cap = None if S0 is None else p95_of(LinearModel(S0).errors(offsets), S0.spans)
+    meas = RobustMeasure(problem, model, kind, q, offsets, require_met=bool(ev0.success),
+                         p95_cap=cap)
     v, ev, T = meas.tune(G @ necks_g, np.asarray(T, float))
     dg = np.asarray(necks_g, float).copy()
     say(f"robust search ({kind}): first-order measure {v_start:.4g} at the nominal design, "
         f"{v:.4g} with the tensions re-chosen")
     lo, hi = problem.lo, problem.hi
     steps = 0
-    if catalog is not None:
+    flat = v <= 1e-9 if kind == "quantile" else v <= 1e-3 + 1e-9
+    if flat:
+        say("robust search: the first-order model predicts no error from the print tolerance "
+            "(e.g. wrap contacts held): nothing to search on it")
+    elif catalog is not None:
         idx = np.array([int(np.argmin(np.abs(catalog - x))) for x in dg])
         improved = True
         while improved and meas.evals < max_evals:
             improved = False
             for g in range(len(dg)):
                 for s in (-1, 1):
+                    if meas.evals >= max_evals:
+                        break
                     j = idx[g] + s
                     if not 0 <= j < len(catalog):
                         continue
@@ -198,6 +219,8 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
             moved = False
             for g in range(len(dg)):
                 for s in (-1.0, 1.0):
+                    if meas.evals >= max_evals:
+                        break
                     trial = dg.copy()
                     trial[g] = min(hi, max(lo, trial[g] + s * step))
                     if trial[g] == dg[g]:
@@ -213,5 +236,5 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
     info = {"measure": kind, "quantile": q if kind == "quantile" else None,
             "model_samples": int(samples), "start_measure": float(v_start),
             "measure_found": float(v), "evaluations": int(meas.evals + meas0.evals),
-            "steps": int(steps)}
+            "steps": int(steps), "flat": bool(flat)}
     return dg, T, info

@@ -24,8 +24,8 @@ import numpy as np
 from ..inverse.nlp import touch_distance
 from ..units import MM
 
-__all__ = ["Sensitivity", "SensitivityModel", "LinearModel", "target_errors_from",
-           "tolerance_of", "normalised"]
+__all__ = ["Sensitivity", "SensitivityModel", "LinearModel", "ContactBlock",
+           "target_errors_from", "tolerance_of", "normalised", "forward_errors", "graded"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,9 +41,14 @@ class Sensitivity:
     J_free : ndarray (m, f)
         d v / d free tension, per N (columns: ``free``).
     spans : list of (start, stop, kind, label, unit, scale, extra)
-        Per target: its rows, kind, ``case/target``, "m" or "rad", its tolerance (m or rad)
-        and for keep-outs the margin (m).
+        Per target: its rows, kind, ``case/target``, "m" or "rad", its tolerance (m or rad;
+        keep-outs and bend limits, which allow no violation: the length or direction
+        tolerance, a scale to grade violations by) and for keep-outs the margin (m), for
+        bend limits the limit (rad).
     free : list of (case index, tendon)
+    contacts : list of ContactBlock
+        The cases with touching contacts (a print may lift one off: :class:`LinearModel`
+        then solves the linear complementarity problem).
     """
 
     v0: np.ndarray
@@ -51,6 +56,7 @@ class Sensitivity:
     J_free: np.ndarray
     spans: list
     free: list
+    contacts: list = ()
 
     @property
     def labels(self) -> list:
@@ -64,7 +70,7 @@ class Sensitivity:
 def target_errors_from(v, spans) -> np.ndarray:
     """Target errors (m or rad, one column per target) from signed quantities ``v`` (…, m):
     point ‖v‖, direction 2·asin(‖v‖/2), touch |v|, keep-out max(0, margin − min v),
-    wrap max |v|, waypoints max v."""
+    wrap max |v|, waypoints max v, bend max(0, max |v| − limit)."""
     v = np.asarray(v, float)
     out = np.empty(v.shape[:-1] + (len(spans),))
     for j, (a, b, kind, _lab, _unit, _scale, extra) in enumerate(spans):
@@ -77,6 +83,8 @@ def target_errors_from(v, spans) -> np.ndarray:
             out[..., j] = np.maximum(0.0, extra - np.min(x, axis=-1))
         elif kind == "waypoints":
             out[..., j] = np.max(x, axis=-1)
+        elif kind == "bend":
+            out[..., j] = np.maximum(0.0, np.max(np.abs(x), axis=-1) - extra)
         else:       # touch, wrap
             out[..., j] = np.max(np.abs(x), axis=-1)
     return out
@@ -91,10 +99,14 @@ class SensitivityModel:
     law : StiffnessLaw
     tolerance, direction_tolerance : m, rad
         The targets' tolerances (carried in ``spans``).
+    bend_limit : rad, optional
+        With it, every case also gets a "bend" span: its joints' bends, whose excess over the
+        limit is an error with no tolerance (a print that bends a joint past it fails).
     """
 
-    def __init__(self, prepared, law, tolerance, direction_tolerance):
+    def __init__(self, prepared, law, tolerance, direction_tolerance, bend_limit=None):
         self.pcs = list(prepared)
+        self.bend_limit = bend_limit
         self.law = law
         self.tol, self.dtol = float(tolerance), float(direction_tolerance)
         self._fns = {}
@@ -161,6 +173,15 @@ class SensitivityModel:
             name = t.name or f"{t.kind}{j + 1}"
             spans.append((off, off + k, t.kind, f"{pc.case.name}/{name}", unit, scale, extra))
             off += k
+        if self.bend_limit is not None:
+            # every joint's bend against the bend limit (as the NLP's bound: planar, the signed
+            # angle; 3-D, the bend of the first two rotation coordinates)
+            bend = q[:n] if m.spec.planar else ca.vertcat(*[
+                ca.sqrt(q[2 * i] ** 2 + q[2 * i + 1] ** 2 + 1e-18) for i in range(n)])
+            vs.append(bend)
+            spans.append((off, off + n, "bend", f"{pc.case.name}/bend limit", "rad", self.dtol,
+                          float(self.bend_limit)))
+            off += n
         V = ca.vertcat(*vs) if vs else ca.SX.zeros(0)
         th = ca.vertcat(d, tf)
         fn = ca.Function(f"sens{ci}", [z, d, tf],
@@ -196,7 +217,7 @@ class SensitivityModel:
         (case name -> {tendon: N}) and its forward-solved ``results`` (CaseResult per case)."""
         necks = np.asarray(necks, float)
         n = necks.size
-        vs, jn, jf, spans = [], [], [], []
+        vs, jn, jf, spans, blocks = [], [], [], [], []
         nf = len(self.free)
         off = 0
         for ci, (pc, res) in enumerate(zip(self.pcs, results)):
@@ -208,21 +229,90 @@ class SensitivityModel:
             V = V.ravel()
             nq, nd = pc.model.q_size, pc.sysd["nd"]
             rows = np.concatenate([np.ones(nq, bool), act[nq:]])
+            # parameters in the global order: the necks, then every case's free tensions
+            cols = np.zeros((Rth.shape[0], n + nf))
+            cols[:, :n] = Rth[:, :n]
+            vcols = np.zeros((V.size, n + nf))
+            vcols[:, :n] = Vth[:, :n]
+            for k, nm in enumerate(pc.free):
+                cols[:, n + self.free.index((ci, nm))] = Rth[:, n + k]
+                vcols[:, n + self.free.index((ci, nm))] = Vth[:, n + k]
             A = Rz[np.ix_(rows, act)]
-            B = Rth[rows]
-            dz = np.zeros((z.size, Rth.shape[1]))
+            B = cols[rows]
+            dz = np.zeros((z.size, n + nf))
             dz[act] = -np.linalg.solve(A, B)
-            dV = Vth + Vz @ dz
+            dV = vcols + Vz @ dz
             vs.append(V)
             jn.append(dV[:, :n])
-            cols = np.zeros((V.size, nf))
-            for k, nm in enumerate(pc.free):
-                cols[:, self.free.index((ci, nm))] = dV[:, n + k]
-            jf.append(cols)
+            jf.append(dV[:, n:])
             spans += [(a + off, b + off, *rest) for a, b, *rest in sp]
+            touching = np.nonzero(act[nq + nd:])[0]
+            if touching.size:
+                # the case's touching contacts, for the complementarity model of LinearModel
+                idx = np.nonzero(act)[0]
+                lam_cols = np.array([int(np.nonzero(idx == nq + nd + c)[0][0])
+                                     for c in touching])
+                ridx = np.nonzero(rows)[0]
+                gap_rows = np.array([int(np.nonzero(ridx == nq + nd + c)[0][0])
+                                     for c in touching])
+                blocks.append(ContactBlock(slice(off, off + V.size), A, B, z[nq + nd + touching],
+                                           lam_cols, gap_rows, Vz[:, act], vcols))
             off += V.size
         return Sensitivity(np.concatenate(vs), np.vstack(jn), np.vstack(jf), spans,
-                           list(self.free))
+                           list(self.free), blocks)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactBlock:
+    """A case whose touching contacts may lift off under a print.
+
+    The linearised equilibrium ``A dz + B θ = 0`` over its active unknowns (``θ``: neck
+    offsets, then free tension changes, global order), the contact forces ``lam0`` (N) of the
+    touching contacts with their columns in ``dz`` and their gap rows in ``A``, and the
+    target quantities' ``dv = Vz dz + Vth θ`` (rows ``rows`` of ``v``).  A contact lifts off
+    when its force would turn negative: its force is then held at zero (``dz = −λ₀``) and its
+    gap row dropped, until every held force is ≥ 0 and every lifted gap ≥ 0 (a linear
+    complementarity problem, solved by this active-set iteration).
+    """
+
+    rows: slice
+    A: np.ndarray
+    B: np.ndarray
+    lam0: np.ndarray
+    lam_cols: np.ndarray
+    gap_rows: np.ndarray
+    Vz: np.ndarray
+    Vth: np.ndarray
+
+    def lifted_values(self, theta, v_held):
+        """The block's target quantities (N, rows) for parameter changes ``theta`` (N, p),
+        given the held-contact values ``v_held`` (changed only where a contact lifts)."""
+        held = -np.linalg.solve(self.A, self.B)
+        lam = self.lam0[None, :] + theta @ held[self.lam_cols].T
+        out = v_held.copy()
+        m = self.A.shape[0]
+        for s in np.nonzero(np.any(lam < -1e-12, axis=1))[0]:
+            th = theta[s]
+            lift = lam[s] < 0
+            dz = None
+            for _ in range(8):
+                keep_r = np.ones(m, bool)
+                keep_r[self.gap_rows[lift]] = False
+                keep_c = np.ones(m, bool)
+                keep_c[self.lam_cols[lift]] = False
+                fixed = np.zeros(m)
+                fixed[self.lam_cols[lift]] = -self.lam0[lift]
+                rhs = -(self.B[keep_r] @ th + self.A[keep_r] @ fixed)
+                dz = fixed.copy()
+                dz[keep_c] = np.linalg.solve(self.A[np.ix_(keep_r, keep_c)], rhs)
+                lam_s = self.lam0 + dz[self.lam_cols]
+                gaps = self.A[self.gap_rows] @ dz + self.B[self.gap_rows] @ th
+                new = (lift & ~(gaps < -1e-12)) | (~lift & (lam_s < -1e-12))
+                if np.array_equal(new, lift):
+                    break
+                lift = new
+            out[s] = self.Vz @ dz + self.Vth @ th
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,13 +331,13 @@ class LinearModel:
     def scale(self) -> np.ndarray:
         s = np.zeros(self.sens.v0.size)
         for a, b, kind, _l, _u, sc, _e in self.sens.spans:
-            if kind != "keepout":
+            if kind not in ("keepout", "bend"):
                 s[a:b] = 1.0 / sc
         return s
 
     def retune_steps(self, offsets) -> np.ndarray:
         """Per sample the change of the free tensions (N, f) that best restores the targets
-        (linear least squares; clipped into the bounds)."""
+        (linear least squares with the contacts held; clipped into the bounds)."""
         S = self.sens
         if S.J_free.shape[1] == 0:
             return np.zeros((len(offsets), 0))
@@ -261,10 +351,17 @@ class LinearModel:
         return dT
 
     def values(self, offsets, retune=False) -> np.ndarray:
+        """The target quantities (N, m) of prints with neck offsets ``offsets`` (N, n) m."""
         S = self.sens
-        v = S.v0[None, :] + np.asarray(offsets, float) @ S.J_neck.T
-        if retune:
-            v = v + self.retune_steps(offsets) @ S.J_free.T
+        offsets = np.atleast_2d(np.asarray(offsets, float))
+        dT = self.retune_steps(offsets) if retune else np.zeros((len(offsets),
+                                                                S.J_free.shape[1]))
+        v = S.v0[None, :] + offsets @ S.J_neck.T + dT @ S.J_free.T
+        if S.contacts:
+            theta = np.hstack([offsets, dT])
+            for blk in S.contacts:
+                v[:, blk.rows] = S.v0[None, blk.rows] + blk.lifted_values(
+                    theta, v[:, blk.rows] - S.v0[None, blk.rows])
         return v
 
     def errors(self, offsets, retune=False) -> np.ndarray:
@@ -272,11 +369,39 @@ class LinearModel:
 
 
 def tolerance_of(spans) -> np.ndarray:
-    """Per target the tolerance its error is met within (keep-outs: 1 µm of violation)."""
-    return np.array([1e-3 * MM if s[2] == "keepout" else s[5] for s in spans])
+    """Per target the tolerance its error is met within (keep-outs: 1 µm of violation; bend
+    limits: 1e-6 rad, the forward check's)."""
+    return np.array([1e-3 * MM if s[2] == "keepout" else 1e-6 if s[2] == "bend" else s[5]
+                     for s in spans])
 
 
 def normalised(errors, spans) -> np.ndarray:
     """Errors divided by their tolerances (1 = just met)."""
     return np.asarray(errors) / tolerance_of(spans)
 
+
+def forward_errors(results, bend_limit=None):
+    """The forward check's errors in the order of the spans of a :class:`SensitivityModel`
+    (per case its targets, then with ``bend_limit`` its bend beyond the limit), or None when
+    a case has no equilibrium."""
+    out = []
+    for r in results:
+        if not r.converged:
+            return None
+        out += [e.value for e in r.errors]
+        if bend_limit is not None:
+            out.append(max(0.0, float(np.max(r.shape.lam, initial=0.0)) - bend_limit))
+    return np.array(out)
+
+
+def graded(errors, spans) -> np.ndarray:
+    """Per print the largest error over its scale, ``(N,)``: a target's error over its
+    tolerance, a violated keep-out or bend limit 1 + violation over its scale (so any
+    violation counts as a miss, graded by its size)."""
+    errors = np.atleast_2d(np.asarray(errors, float))
+    scale = np.array([s[5] for s in spans])
+    limit = np.array([s[2] in ("keepout", "bend") for s in spans])
+    m = errors / scale[None, :]
+    viol = errors > tolerance_of(spans)[None, :]
+    m = np.where(limit[None, :], np.where(viol, 1.0 + m, 0.0), m)
+    return np.max(m, axis=1)

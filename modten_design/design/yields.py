@@ -10,9 +10,12 @@ common random numbers, :func:`print_offsets`) and reports
   score interval and the sample count;
 * per target the error reached by 90 % of the prints (the tolerance that target would need
   for a 90 % yield of it alone), the 95th percentile and the largest error;
-* per target which necks' tolerance drives its error: the exact first-order sensitivity
-  (:mod:`.sensitivity`) of the target's quantities to each neck, as the share of its
-  variance under independent uniform errors (δ²/3 · ‖∂v/∂d_i‖²);
+* per target which necks' tolerance drives its error: on the exact first-order model
+  (:mod:`.sensitivity`: derivatives of the equilibrium, touching contacts that may lift
+  off), the RMS change of the error with only that neck off, and the necks' shares of
+  the summed squares;
+* every case's joint bends against the bend limit (a print that bends a joint past it
+  fails like a missed target);
 * the yield after re-tuning the free tensions to each printed robot (what ``modten
   tensions`` does after calibration): per missed print, Gauss–Newton steps on the free
   tensions with the exact sensitivities, each step forward-solved;
@@ -28,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..units import DEG, MM
-from .sensitivity import LinearModel, target_errors_from, tolerance_of
+from .sensitivity import LinearModel, forward_errors, target_errors_from, tolerance_of
 
 __all__ = ["YieldReport", "yield_report", "print_offsets", "wilson_interval"]
 
@@ -89,6 +92,7 @@ class YieldReport:
     free_tendons: list = field(default_factory=list)
     nit: int = 0
     seed: int = 0
+    spans: list = field(default_factory=list, repr=False)
 
     # ------------------------------------------------------------------ summaries
     @property
@@ -124,9 +128,12 @@ class YieldReport:
         s = f"{y} is below the asked {100 * self.target_yield:.0f} %"
         if self.p90 is not None:
             s += "; at 90 % yield the targets hold to " + ", ".join(
-                f"{lab} {self._fmt(j, self.p90[j])} (tolerance {self._fmt(j, self.tolerances[j])})"
-                for j, lab in enumerate(self.labels) if self.kinds[j] != "keepout"
-                or self.p90[j] > 0)
+                f"{lab} {self._fmt(j, self.p90[j])} " + (
+                    f"(tolerance {self._fmt(j, self.tolerances[j])})"
+                    if self.kinds[j] not in ("keepout", "bend") else
+                    "beyond the limit" if self.kinds[j] == "bend" else "inside the margin")
+                for j, lab in enumerate(self.labels)
+                if self.kinds[j] not in ("keepout", "bend") or self.p90[j] > 0)
         if self.levers:
             s += "; levers: " + "; ".join(self.levers)
         return s
@@ -196,8 +203,9 @@ class YieldReport:
         for j, lab in enumerate(self.labels):
             c, _u = self._conv(j)
             unit = "°" if self.units[j] == "rad" else "mm"
-            s = (f"  {lab[:28]:28s} {self.tolerances[j] * c:7.3g}{unit[0]} "
-                 f"{self.nominal[j] * c:8.3f}")
+            tl = "0" if self.kinds[j] in ("keepout", "bend") else \
+                f"{self.tolerances[j] * c:.3g}{'°' if unit == '°' else ' mm'}"
+            s = f"  {lab[:28]:28s} {tl:>8s} {self.nominal[j] * c:8.3f}"
             if self.p90 is not None:
                 s += f" {self.p90[j] * c:8.3f} {self.p95[j] * c:8.3f} {self.max_error[j] * c:8.3f}"
             if self.retune_p95 is not None:
@@ -208,20 +216,24 @@ class YieldReport:
         return "\n".join(lines)
 
 
-def _drivers(J, spans, delta):
-    """Per target its RMS error per neck (δ/√3 · ‖∂v/∂d_i‖) and the necks by variance
-    share."""
-    sens = np.zeros((len(spans), J.shape[1]))
+def _drivers(lin, n, delta, seed, samples=500):
+    """Per target the RMS change of its error when only neck i is off (uniform in ±δ, the
+    first-order model with contacts that may lift off), and the necks by their share of
+    the summed squares (≥ 5 %)."""
+    u = print_offsets(1, samples, delta, seed + 31)[:, 0]
+    e0 = target_errors_from(lin.values(np.zeros((1, n))), lin.sens.spans)[0]
+    sens = np.zeros((len(e0), n))
+    for i in range(n):
+        off = np.zeros((samples, n))
+        off[:, i] = u
+        e = target_errors_from(lin.values(off), lin.sens.spans)
+        sens[:, i] = np.sqrt(np.mean((e - e0[None, :]) ** 2, axis=0))
     drivers = []
-    for j, (a, b, *_r) in enumerate(spans):
-        col = np.linalg.norm(J[a:b], axis=0) * delta / math.sqrt(3)
-        if spans[j][2] == "keepout":
-            col = np.max(np.abs(J[a:b]), axis=0) * delta / math.sqrt(3)
-        sens[j] = col
-        tot = float(np.sum(col ** 2))
-        order = np.argsort(-col)
-        drivers.append([(int(i), float(col[i] ** 2 / tot)) for i in order
-                        if tot > 0 and col[i] ** 2 / tot >= 0.05])
+    for j in range(len(e0)):
+        tot = float(np.sum(sens[j] ** 2))
+        order = np.argsort(-sens[j])
+        drivers.append([(int(i), float(sens[j, i] ** 2 / tot)) for i in order
+                        if tot > 1e-30 and sens[j, i] ** 2 / tot >= 0.05])
     return sens, drivers
 
 
@@ -247,12 +259,13 @@ def yield_report(check, model, necks, free_tensions, base_results, *, delta, sam
     S = model.at(necks, free_tensions, base_results)
     spans = S.spans
     tol = tolerance_of(spans)
-    nominal = np.array([e.value for r in base_results for e in r.errors])
-    sens, drivers = _drivers(S.J_neck, spans, delta)
+    bl = model.bend_limit
+    nominal = forward_errors(base_results, bl)
     T0 = np.array([free_tensions.get(check.prepared[ci].case.name, {}).get(nm, 0.0)
                    for ci, nm in S.free])
     lo, hi = free_bounds if free_bounds is not None else (None, None)
     lin = LinearModel(S, lo, hi, T0)
+    sens, drivers = _drivers(lin, n, delta, seed)
     lin_off = print_offsets(n, LINEAR_SAMPLES, delta, seed + 7919)
     lin_yield = float(np.mean(_met(lin.errors(lin_off), tol)))
     out = dict(print_tolerance=delta, samples=int(samples), labels=S.labels, units=S.units,
@@ -260,7 +273,7 @@ def yield_report(check, model, necks, free_tensions, base_results, *, delta, sam
                interval=None, p90=None, p95=None, max_error=None, sensitivity=sens,
                drivers=drivers, linear_yield=lin_yield, target_yield=float(target_yield),
                free_tendons=[(check.prepared[ci].case.name, nm) for ci, nm in S.free],
-               seed=int(seed))
+               seed=int(seed), spans=list(spans))
     E = Er = None
     if samples:
         off = print_offsets(n, samples, delta, seed) if offsets is None else offsets
@@ -273,8 +286,8 @@ def yield_report(check, model, necks, free_tensions, base_results, *, delta, sam
             if s % 25 == 0:
                 say(f"yield: printed sample {s}/{len(off)}")
             ev = check.at(necks + o, free_tensions, q0)
-            E[s] = [e.value for r in ev.cases for e in r.errors] if all(
-                r.converged for r in ev.cases) else np.inf
+            fe = forward_errors(ev.cases, bl)
+            E[s] = np.inf if fe is None else fe
             ok[s] = ev.success
             Er[s], ok_r[s] = E[s], ok[s]
             if retune and S.free and not ev.success and np.all(np.isfinite(E[s])):
@@ -305,7 +318,7 @@ def _retune(check, model, necks, ev, free_tensions, free, lo, hi, q0):
         S = model.at(necks, ft, cur.cases)
         w = np.zeros(S.v0.size)
         for a, b, kind, _l, _u, sc, _e in S.spans:
-            if kind != "keepout":
+            if kind not in ("keepout", "bend"):
                 w[a:b] = 1.0 / sc
         dT, *_ = np.linalg.lstsq(S.J_free * w[:, None], -S.v0 * w, rcond=None)
         T = np.array([ft[c][t] for c, t in names]) + dT
@@ -321,7 +334,7 @@ def _retune(check, model, necks, ev, free_tensions, free, lo, hi, q0):
         if ev2.success:
             break
     ev = best[1]
-    return np.array([e.value for r in ev.cases for e in r.errors]), bool(ev.success)
+    return forward_errors(ev.cases, model.bend_limit), bool(ev.success)
 
 
 def _with_levers(rep, lin, off, tol, delta, S, check):
