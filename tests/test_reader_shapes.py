@@ -115,3 +115,18 @@ def test_library_argument_names_become_the_options_typed(capsys):
     for text in ("r.toml: step_deg in [x] must be > 0", "step_deg.toml: not valid TOML",
                  "the step_deg of the solver"):
         assert as_typed(text, parser, args, argv) == text
+
+
+def test_a_robot_files_joint_geometry_must_make_each_of_its_necks():
+    """The template is checked with the robot's own necks, not a placeholder: a 3 mm bore
+    suits a 5 mm neck and is refused, naming the file, the table and the neck, once a section
+    has a 3 mm neck."""
+    from modten_design.robot import robot_from_dict
+    d = {"defaults": {"joint_length_mm": 24.0, "segment_length_mm": 35.0,
+                      "segment_mass_g": 30.0, "segment_radius_mm": 16.0},
+         "section": [{"count": 2, "neck_mm": 5.0}], "joint_geometry": {"bore_diameter_mm": 3.0}}
+    assert robot_from_dict(d).joint_geometry.bore_diameter == pytest.approx(3e-3)
+    d["section"].append({"count": 1, "neck_mm": 3.0})
+    with pytest.raises(GeometryError, match=r"^r\.toml: \[joint_geometry\]: bore_diameter .* "
+                                            r"\(with the robot's 3 mm neck\)$"):
+        robot_from_dict(d, source="r.toml")

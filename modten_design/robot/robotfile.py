@@ -8,7 +8,7 @@ import numpy as np
 
 from ..tomlfile import (boolean, check_keys, check_shapes, integer, load_toml, number,
                         numbers, string, table, tables)
-from ..errors import ParameterError
+from ..errors import ModtenError, ParameterError
 from ..limits import MAX_MODULES, MAX_OBSTACLES, MAX_TENDONS
 from ..units import DEG, G, MM, NMM_PER_DEG, NMM_PER_DEG3
 
@@ -277,8 +277,18 @@ def robot_from_dict(d: dict, source: str = "<dict>", base_dir=None) -> Robot:
     if "joint_geometry" in d:
         from ..joint import HourglassJoint
         geo = dict(_table(d, "joint_geometry", source))
-        geo.setdefault("neck_diameter_mm", 5.0)   # placeholder: the neck is set per joint
-        geometry = HourglassJoint.from_mm_dict(geo, source=source, where="[joint_geometry]")
+        # the neck is set per joint: the template must make a joint of each of the robot's
+        # necks (a placeholder of 5 mm when no module gives one)
+        necks = [geo["neck_diameter_mm"]] if "neck_diameter_mm" in geo else sorted(
+            {m.joint.neck_diameter / MM for m in modules if m.joint.neck_diameter}) or [5.0]
+        for neck in reversed(necks):          # the template keeps the smallest
+            try:
+                geometry = HourglassJoint.from_mm_dict({**geo, "neck_diameter_mm": neck},
+                                                       source=source, where="[joint_geometry]")
+            except ModtenError as exc:
+                if "neck_diameter_mm" in geo:
+                    raise
+                raise type(exc)(f"{exc} (with the robot's {neck:g} mm neck)") from None
 
     bend = (_num(d, "bend_limit_deg", "the top-level table", source, positive=True, hi=180.0,
                  why="a joint cannot bend back past 180°") * DEG
