@@ -108,9 +108,9 @@ rng = np.random.default_rng(7)
 units = draw_units(n, Nuisances(), rng)
 kin = Kinematics(robot)
 folder = Path(tempfile.mkdtemp())
-cols, _ = simulate_rig(spec, units, [1], waypoints=200, seed=1)
+cols, _ = simulate_rig(spec, units, [1], waypoints=120, seed=1)
 write_samples(folder / "train.csv", *cols)
-cols, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=24, seed=2)
+cols, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=16, seed=2)
 write_samples(folder / "cal.csv", *cols)
 q_true = statics_poses(robot, 20, rng)
 write_samples(folder / "robot.csv", *simulate_robot(spec, units, kin, q_true, seed=3))
@@ -122,12 +122,18 @@ print(model)
 # %% [markdown]
 # Each joint's calibration moved its gravity labels by the board's fitted tilt; the turn
 # of a board about its segment's axis stays at its prior: an upright rig is symmetric about
-# the vertical, and so is the coil's field about the lower axis.
+# the vertical, and so is the coil's field about the lower axis. (A rig tilted on purpose,
+# `fit_model(..., rig_tilt=...)` or `modten sense fit --rig-tilt-deg 60`, breaks that
+# symmetry and recovers the turn to ~0.1°: `docs/sensing.md`.)
 
 # %%
 for j, fit in list(model.fits.items())[:4]:
     print(f"joint {j}: labels moved {fit['label_shift_deg']:.2f}°, board turn σ "
           f"{fit['mount_turn_sigma_deg']:.1f}° (prior 2°)")
+
+# %% [markdown]
+# Both estimators on the held-out poses (20 here; `benchmarks/bench_sensing.py` measures on
+# 100).
 
 # %%
 held = read_samples(folder / "robot.csv")
