@@ -832,6 +832,14 @@ for id, extra, files, names in [
         ("sections-bogus", ["r.toml", "meas.toml", "--fit", "section_scale", "--sections",
                             "x-y"], {}, "--sections")]:
     case(f"calibrate-{id}", ["calibrate", *extra], {**CAL, **files}, names)
+for id, argv, names in [
+        ("measurements-missing", ["predict", "r.toml", "nothere.toml"], "nothere"),
+        ("measurements-shape", ["predict", "r.toml", "bad.toml"],
+         r"bad\.toml: pose: expected an array of tables, got 5"),
+        ("robot-bad", ["predict", "bad.toml", "meas.toml"], r"bad\.toml: stiffness: expected")]:
+    case(f"predict-{id}", argv, {**CAL, "bad.toml": "pose = 5\n" if "measurements" in id
+                                 else sub(R, 'name = "tri"', 'name = "tri"\nstiffness = 5')},
+         names)
 MEAS_TEXT = CAL["meas.toml"]
 for id, old, new, names in [
         ("pose-table", MEAS_TEXT[MEAS_TEXT.find("[[pose]]"):], "pose = { name = 'a' }\n",
