@@ -184,8 +184,13 @@ class Calibration:
 
 
 # ----------------------------------------------------------------------------- statistics
-def _identifiability(J, params):
-    """(identifiable, condition, singular values, warnings, null directions (k, r))."""
+def _identifiability(J, params, pins=None):
+    """(identifiable, condition, singular values, warnings, null directions (k, r)).
+
+    ``J``: data and prior rows; ``pins`` (r, k) the gauges' pin rows: appended after the
+    columns are normalised by the data's own norms (each pin a unit row times the largest
+    singular value, as :func:`.gauges.find_gauges` judges them), so that a pin does not
+    inflate its columns' norms and hide the data's weak directions."""
     k = J.shape[1]
     names = [p.name for p in params]
     norms = np.linalg.norm(J, axis=0)
@@ -193,6 +198,11 @@ def _identifiability(J, params):
     warns = []
     dead = [names[j] for j in range(k) if not norms[j] > 1e-12 * max(big, 1e-300)]
     Jn = J / np.where(norms > 0, norms, 1.0)
+    if pins is not None and len(pins):
+        smax = float(np.linalg.svd(Jn, compute_uv=False)[0]) if Jn.size else 1.0
+        rows = pins / np.where(norms > 0, norms, 1.0)
+        rows = rows / np.linalg.norm(rows, axis=1, keepdims=True)
+        Jn = np.vstack([Jn, smax * rows])
     s, Vt = np.linalg.svd(Jn, full_matrices=True)[1:]
     s_full = np.zeros(k)
     s_full[:len(s)] = s
@@ -357,6 +367,10 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     pulled = sorted({nm for p in ms.poses if p.pull_zero == "motor" for nm in p.pulls})
     params = expand_fit(robot, fit, sections=secs, pulled=pulled, start=start, bounds=bounds,
                         priors=priors, markers=_markers_of(robot, ms))
+    for key in (priors or {}):
+        if not any(key in (p.name, p.group) for p in params):
+            raise ParameterError(f"priors: {key!r} is not fitted (fitted: "
+                                 f"{', '.join(p.name for p in params)})")
     if method == "nlp" and {p.group for p in params} & set(_NOT_NLP):
         raise ParameterError(f"method='nlp' fits the model's parameter blocks only, not "
                              f"{', '.join(sorted({p.group for p in params} & set(_NOT_NLP)))}"
@@ -403,19 +417,32 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
         if bar is not None:
             bar.close()
     r, J, errs, angs = full.evaluate(theta)
+    if method == "implicit" and gauges == "pin" and len(r) >= k:
+        # a direction weak only near the optimum: pinned by the same rule, and refitted
+        known = {g.name for g in gs}
+        more = [g for g in find_gauges(J, params, robot, theta0, limit=CONDITION_LIMIT)
+                if g.name not in known and g.name.startswith("weak combination")]
+        _, uJ0 = prior_rows(params, (), theta)
+        _, gJ0 = prior_rows((), gs, theta)
+        if more and _identifiability(np.vstack([J, uJ0]), params, gJ0)[1] > CONDITION_LIMIT:
+            gs = gs + tuple(more)
+            theta, res3 = fit_batched(full, theta, params, gs, max_nfev=max_nfev, loss=loss)
+            nfev += int(res3.nfev)
+            r, J, errs, angs = full.evaluate(theta)
     after = rmse_of(ms, errs, angs)
     n_data = len(r)
     dof = n_data - k
     chi2_red = float(r @ r / dof) if dof > 0 else float("nan")
     pr, pJ = prior_rows(params, gs, theta)
     Jall = np.vstack([J, pJ]) if len(pr) else J
-    ok_id, cond, sv, warns, null = _identifiability(Jall, params)
+    _, uJ = prior_rows(params, (), theta)
+    _, gJ = prior_rows((), gs, theta)
+    ok_id, cond, sv, warns, null = _identifiability(np.vstack([J, uJ]), params, gJ)
     if n_data < k:
         ok_id = False
     cov, std, corr = _covariance(Jall, null, max(1.0, chi2_red) if math.isfinite(chi2_red)
                                  else 1.0)
-    for g in gs:
-        warns.insert(0, f"gauge: {g.name}: {g.rule}")
+    warns[:0] = [f"gauge: {g.name}: {g.rule}" for g in gs]
     for a in range(k):
         for b in range(a + 1, k):
             c = corr[a, b]

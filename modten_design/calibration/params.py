@@ -170,7 +170,8 @@ def _start_bounds(robot, group, index):
         return None
     if group == "tendon_compliance":
         k = robot.tendons[index].stiffness
-        return (0.0 if k is None else 1.0 / k), 0.0, 1.0 * MM
+        c = 0.0 if k is None else 1.0 / k
+        return c, 0.0, max(1.0 * MM, 10.0 * c)
     if group == "base_rotation":
         v = robot.base_rotation[index]
         return v, v - 15 * DEG, v + 15 * DEG

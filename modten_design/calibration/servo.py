@@ -47,18 +47,22 @@ SERVO_TRUTH = {
 NOMINAL_MARKER_MM = (0.0, 0.0, 12.0)
 
 
-def servo_robot(*, truth: bool = False):
-    """The nominal robot (``truth=False``) or the hidden truth (:data:`SERVO_TRUTH`)."""
+def servo_robot(*, truth: bool = False, per_section: int = 10):
+    """The nominal robot (``truth=False``) or the hidden truth (:data:`SERVO_TRUTH`);
+    ``per_section`` modules per section (10; fewer for quick tests: the joints stiffen in
+    proportion, so that a section bends as much)."""
     from ..robot import JointSpec, MarkerSite, Module, Robot, SegmentSpec, Tendon
 
     scales = SERVO_TRUTH["section_scale"] if truth else (1.0, 1.0, 1.0)
+    n = int(per_section)
     mods = []
     for s in range(3):
-        joint = JointSpec(5 * MM, stiffness=SECTION_K[s] * scales[s] * NMM_PER_DEG)
-        mods += [Module(joint, SegmentSpec(5 * MM, 0.004, 7 * MM))] * 10
+        k = SECTION_K[s] * scales[s] * NMM_PER_DEG * n / 10
+        mods += [Module(JointSpec(5 * MM, stiffness=k), SegmentSpec(5 * MM, 0.004, 7 * MM))] * n
     zeros = np.array(SERVO_TRUTH["tendon_zero_mm"]) * MM if truth else np.zeros(9)
-    tendons = tuple(Tendon(f"T{3 * s + j + 1}", 6 * MM, (40 * s + 120 * j) * DEG, 10 * s + 9,
-                           SERVO_STIFFNESS / MM, float(zeros[3 * s + j]), SERVO_PRETENSION)
+    tendons = tuple(Tendon(f"T{3 * s + j + 1}", 6 * MM, (40 * s + 120 * j) * DEG,
+                           n * s + n - 1, SERVO_STIFFNESS / MM, float(zeros[3 * s + j]),
+                           SERVO_PRETENSION)
                     for s in range(3) for j in range(3))
     tr = np.array(SERVO_TRUTH["base_translation_mm"]) * MM if truth else np.zeros(3)
     rot = np.array(SERVO_TRUTH["base_rotation_deg"]) * DEG if truth else np.zeros(3)
@@ -67,9 +71,10 @@ def servo_robot(*, truth: bool = False):
     if truth:           # gravity is in the base frame: the world's turned into the base
         from ..physics import euler_rotation
         g = tuple(euler_rotation(rot).T @ np.array(g))
-    return Robot("servo-30" + ("-truth" if truth else ""), tuple(mods), tendons, gravity=g,
+    return Robot(f"servo-{3 * n}" + ("-truth" if truth else ""), tuple(mods), tendons,
+                 gravity=g,
                  base_translation=tuple(tr), base_rotation=tuple(rot),
-                 markers=(MarkerSite("tip", 29, tuple(off)),))
+                 markers=(MarkerSite("tip", 3 * n - 1, tuple(off)),))
 
 
 def commands(n, *, seed=0, amplitude=9 * MM):

@@ -50,6 +50,8 @@ def _prior_si(priors):
     out = {}
     for name, (mean, sd) in priors.items():
         check_fit_names([name], "--prior")
+        if not sd > 0:
+            raise ParameterError(f"--prior {name}: need sd > 0, got {sd:g}")
         f = FIT_GROUPS[group_of(name)][1]
         out[name] = (mean * f, sd * f)
     return out

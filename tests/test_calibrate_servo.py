@@ -1,0 +1,217 @@
+"""Calibrating a servo-driven robot of the kind users bring: 3 sections, 9 signed
+displacement-controlled tendons with pretension and compliance, a mocap frame that is not
+the robot's, a marker on a stalk (modten_design.calibration.servo).
+
+The hidden truth is recovered within its standard errors; the gauge (a section's common
+tendon zero = its pretension) is named and pinned, and is exactly a gauge of the physics;
+the written robot file alone reproduces the fit's predictions to 1e-6 mm for every fit
+family; held-out validation and ``modten predict`` agree.  Tests use 3 modules per section
+(the same structure, quick); the 30-module robot is in a ``slow`` test and the benchmark.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from modten_design.calibration import (calibrate, measurements_to_toml, predict,
+                                       servo_measurements, servo_robot)
+from modten_design.calibration.servo import SERVO_PRETENSION, SERVO_STIFFNESS, SERVO_TRUTH
+from modten_design.cli import main
+from modten_design.errors import ParameterError
+from modten_design.robot import load_robot, save_robot
+from modten_design.statics import solve_shape, solve_shapes
+from modten_design.units import DEG, MM
+
+FIT = "section_scale,tendon_zero,base_frame,marker_offset"
+#: the quick robot (3 modules per section) knows its marker: with 9 joints the marker's
+#: sideways offset and the tendon zeros are too alike for the condition limit
+FIT_SMALL = "section_scale,tendon_zero,base_frame"
+
+
+def truth_values(names):
+    t = SERVO_TRUTH
+    out = {f"section_scale_{s + 1}": v for s, v in enumerate(t["section_scale"])}
+    out.update({f"tendon_zero_T{j + 1}": v * MM for j, v in enumerate(t["tendon_zero_mm"])})
+    out.update({f"base_translation_{a}": v * MM for a, v in zip("xyz",
+                                                              t["base_translation_mm"])})
+    out.update({f"base_rotation_{a}": v * DEG for a, v in zip("xyz", t["base_rotation_deg"])})
+    out.update({f"marker_offset_tip_{a}": v * MM for a, v in zip("xyz",
+                                                               t["marker_offset_mm"])})
+    return {n: out[n] for n in names}
+
+
+@pytest.fixture(scope="module")
+def small():
+    truth = servo_robot(truth=True, per_section=3)
+    nominal = servo_robot(per_section=3).with_(markers=truth.markers)
+    return nominal, truth, servo_measurements(truth, 100, seed=3), \
+        servo_measurements(truth, 40, seed=1003, name="val")
+
+
+@pytest.fixture(scope="module")
+def fitted(small):
+    nominal, truth, train, val = small
+    return calibrate(nominal, train, FIT_SMALL, cv=4, validate=val)
+
+
+def test_the_fit_recovers_the_truth_within_its_standard_errors(fitted):
+    cal = fitted
+    assert cal.success and cal.identifiable
+    for name, truth in truth_values(cal.names).items():
+        v, s = cal.values[name], cal.std_errors[name]
+        assert math.isfinite(s) and s > 0, name
+        assert abs(v - truth) <= 3 * s, f"{name}: {v:.5g} ± {s:.3g}, truth {truth:.5g}"
+    # the residuals are the noise (0.5 mm per axis: 0.87 mm in 3-D), before and after
+    assert cal.rmse_before.position > 10 * MM
+    assert cal.rmse_after.position < 1.1 * math.sqrt(3) * 0.5 * MM
+    assert cal.cv.position < 1.25 * math.sqrt(3) * 0.5 * MM and cal.cv_folds == 4
+    v = cal.validation.rmse
+    assert v.position < 1.25 * math.sqrt(3) * 0.5 * MM and v.aligned <= v.position
+
+
+def test_the_gauges_are_named_and_pinned(fitted):
+    names = [g.name for g in fitted.gauges]
+    assert names == [f"common zero of tendons T{3 * s + 1}–T{3 * s + 3} = pretension of "
+                     f"section {s + 1}" for s in range(3)]
+    for s in range(3):          # held at the file's zeros (0): the truth's section means
+        z = [fitted.values[f"tendon_zero_T{3 * s + j + 1}"] for j in range(3)]
+        assert abs(np.mean(z)) < 1e-8
+    assert any(w.startswith("gauge: common zero of tendons T1–T3") for w in fitted.warnings)
+
+
+def test_the_common_zero_of_a_section_is_exactly_its_pretension(small):
+    """The physics behind the gauge: shifting a section's three zeros by δ and raising its
+    tendons' pretension by k δ leaves every shape unchanged (pull-in from taut
+    u − zero + T0/k)."""
+    _, truth, train, _ = small
+    d = 1.5 * MM
+    shifted = truth.with_(tendons=tuple(
+        replace(t, zero=t.zero + d, pretension=t.pretension + SERVO_STIFFNESS / MM * d)
+        if t.end_module == 2 else t for t in truth.tendons))
+    cases = [{"pulls": dict(p.pulls)} for p in train.poses[:12]]
+    a = solve_shapes(truth, cases, contact=False, planar=False)
+    b = solve_shapes(shifted, cases, contact=False, planar=False)
+    np.testing.assert_allclose(a.tip, b.tip, atol=1e-10)
+    # but a common zero alone is not a gauge of the shape at all: it moves the tip a little
+    alone = truth.with_(tendons=tuple(replace(t, zero=t.zero + d) if t.end_module == 2
+                                      else t for t in truth.tendons))
+    c = solve_shapes(alone, cases, contact=False, planar=False)
+    assert np.abs(c.tip - a.tip).max() > 1e-6
+
+
+def test_a_prior_moves_a_gauge_out_of_the_pins(small):
+    nominal, _, train, _ = small
+    cal = calibrate(nominal, train.subset(range(40)), FIT_SMALL, cv=False,
+                    priors={"tendon_zero_T1": (0.6 * MM, 0.05 * MM)}, max_nfev=4)
+    names = [g.name for g in cal.gauges]
+    assert not any("T1" in n for n in names)
+    assert any("T4–T6" in n for n in names) and any("T7–T9" in n for n in names)
+
+
+FAMILIES = [("section_scale", "tendon_zero", "base_frame", "marker_offset"),
+            ("stiffness_scale", "pretension", "tendon_compliance", "mass_scale"),
+            ("joint_scale", "tendon_radius", "tendon_angle", "base_rotation")]
+
+
+@pytest.mark.parametrize("families", FAMILIES, ids=["+".join(f) for f in FAMILIES])
+def test_the_written_robot_file_alone_reproduces_the_fit(small, tmp_path, families):
+    """Every fitted value lands in the robot file: solve_shape on the file read back, its
+    base frame and marker offset, give the fit's own predictions to 1e-6 mm."""
+    from modten_design.calibration import write_calibrated_robot
+    nominal, _, train, _ = small
+    ms = train.subset(range(8))
+    cal = calibrate(nominal, ms, list(families), cv=False, max_nfev=3)
+    path = write_calibrated_robot(cal, tmp_path / "cal.toml")
+    back = load_robot(path)
+    R, t = back.base_pose()
+    site = back.marker("tip")
+    for pose, (name, key, measured, err) in zip(ms.poses, cal.fitted.rows):
+        s = solve_shape(back, pulls=dict(pose.pulls), contact=False, planar=False, tol=1e-13)
+        F = s.frames[site.module]
+        x = R @ (F[:3, 3] + F[:3, :3] @ np.asarray(site.offset)) + t
+        np.testing.assert_allclose(x, measured + err, atol=1e-9, rtol=0)   # 1e-6 mm
+    # and predict() on the file is the fit's RMSE
+    assert predict(back, ms).rmse.position == pytest.approx(cal.rmse_after.position,
+                                                             rel=1e-6)
+
+
+def test_signed_commands_in_a_measurement_file_and_the_cli(small, tmp_path, capsys):
+    nominal, _, train, val = small
+    r = save_robot(nominal, tmp_path / "robot.toml")
+    m = tmp_path / "train.toml"
+    m.write_text(measurements_to_toml(train.subset(range(30))))
+    v = tmp_path / "val.toml"
+    v.write_text(measurements_to_toml(val.subset(range(10))))
+    assert "-" in m.read_text().split("pulls_mm")[1][:200]       # releases are written
+    out, csv, png = tmp_path / "cal.toml", tmp_path / "val.csv", tmp_path / "val.png"
+    assert main(["calibrate", str(r), str(m), "--fit", FIT_SMALL, "--cv", "3", "--validate", str(v),
+                 "--csv", str(csv), "--plot", str(png), "-o", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["gauges"]) == 3 and d["cv_folds"] == 3
+    assert d["validation"]["rmse_mm"] < 1.5
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("pose,marker,measured_x_mm") and len(rows) == 11
+    assert png.stat().st_size > 10_000
+    assert main(["predict", str(out), str(v), "--json"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["rmse_mm"] == pytest.approx(d["validation"]["rmse_mm"], rel=1e-6)
+    assert p["rmse_aligned_mm"] <= p["rmse_mm"]
+    assert main(["predict", str(out), str(v)]) == 0
+    assert "after removing each marker's mean offset" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--prior", "tendon_zero_T1=0"], "--prior expects NAME=MEAN,SD"),
+    (["--prior", "tendon_zeroo_T1=0,1"], "unknown parameter"),
+    (["--prior", "section_scale_1=1,-1"], "sd > 0"),
+    (["--prior", "tendon_zero_T1=0,1"], "not fitted"),
+    (["--cv", "3", "--no-cv"], "--cv K or --no-cv"),
+])
+def test_bad_calibrate_options_are_one_line_and_exit_2(small, tmp_path, capsys, argv, match):
+    nominal, _, train, _ = small
+    r = save_robot(nominal, tmp_path / "robot.toml")
+    m = tmp_path / "train.toml"
+    m.write_text(measurements_to_toml(train.subset(range(4))))
+    assert main(["calibrate", str(r), str(m), "--fit", "section_scale"] + argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_library_arguments_name_them(small):
+    nominal, _, train, _ = small
+    ms = train.subset(range(4))
+    for kw, match in ((dict(cv=1), "cv must be"), (dict(loss="cauchy"), "loss must be"),
+                      (dict(gauges="ignore"), "gauges must be"),
+                      (dict(progress="yes"), "progress must be")):
+        with pytest.raises(ParameterError, match=match):
+            calibrate(nominal, ms, "section_scale", **kw)
+    with pytest.raises(ParameterError, match="method='nlp'"):
+        calibrate(nominal, ms, "base_frame", method="nlp")
+    with pytest.raises(ParameterError, match="pretension"):
+        calibrate(nominal.with_(tendons=tuple(replace(t, stiffness=None, pretension=0.0)
+                                              for t in nominal.tendons)), ms, "pretension")
+
+
+def test_huber_loss_forgives_mocap_glitches(small):
+    nominal, truth, _, _ = small
+    ms = servo_measurements(truth, 60, seed=5, outlier_fraction=0.1)
+    fit = "section_scale,base_frame"
+    plain = calibrate(nominal, ms, fit, cv=False)
+    robust = calibrate(nominal, ms, fit, cv=False, loss="huber")
+    err = lambda c: max(abs(c.values[f"section_scale_{s + 1}"]  # noqa: E731
+                            - SERVO_TRUTH["section_scale"][s]) for s in range(3))
+    assert err(robust) < err(plain)
+
+
+@pytest.mark.slow
+def test_the_30_module_robot_recovers_its_truth():
+    nominal, truth = servo_robot(), servo_robot(truth=True)
+    cal = calibrate(nominal, servo_measurements(truth, 200, seed=0), FIT, cv=False)
+    assert cal.identifiable and len(cal.gauges) == 3
+    for name, t in truth_values(cal.names).items():
+        assert abs(cal.values[name] - t) <= 3 * cal.std_errors[name], name
+    assert SERVO_PRETENSION > 0
