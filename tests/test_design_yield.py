@@ -203,3 +203,26 @@ def test_parts_file(tmp_path, nominal):
     f.write_text('[[part]]\nid = "A"\n')
     with pytest.raises(ParameterError, match="neck_mm.*k_nmm_per_deg"):
         load_parts(f)
+
+
+def test_task_file_keys_of_the_robust_and_yield_options():
+    from pathlib import Path
+
+    from modten_design.design import task_from_dict
+    from modten_design.tomlfile import load_toml
+
+    ex = Path(__file__).resolve().parent.parent / "examples"
+    d = load_toml(ex / "reach_switch.toml")
+    d["design"].update(robust="quantile", robust_quantile_percent=80, target_yield_percent=75,
+                       robust_retune=True)
+    t = task_from_dict(d, "t.toml", ex)
+    assert t.options["robust"] == "quantile" and t.options["robust_retune"] is True
+    assert t.options["robust_quantile"] == pytest.approx(0.8)
+    assert t.options["target_yield"] == pytest.approx(0.75)
+    for key, bad, words in (("target_yield_percent", 120, "between 0 and 100"),
+                            ("robust_retune", 1, "true or false"),
+                            ("robust", "best", "yield")):
+        d2 = load_toml(ex / "reach_switch.toml")
+        d2["design"][key] = bad
+        with pytest.raises(ParameterError, match=f"t.toml: {key}.*{words}"):
+            task_from_dict(d2, "t.toml", ex)

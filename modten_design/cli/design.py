@@ -44,6 +44,9 @@ def register(sub):
                    default=None, help="robust design under the print tolerance (default: "
                    "the task's; 'yield' maximises the share of prints meeting every target, "
                    "'quantile' minimises the 90 %% quantile of the largest error/tolerance)")
+    p.add_argument("--robust-retune", action="store_true",
+                   help="the robust design counts the prints after re-tuning the free "
+                        "tensions to each (calibrate, then modten tensions)")
     p.add_argument("--target-yield", type=float, default=None, metavar="P",
                    help="asked yield in percent: below it the design is NOT MET and the "
                         "report gives the levers that would reach it")
@@ -63,6 +66,8 @@ def run(args):
         over["monte_carlo"] = args.monte_carlo
     if args.robust is not None:
         over["robust"] = args.robust
+    if args.robust_retune:
+        over["robust_retune"] = True
     if args.target_yield is not None:
         if not 0 < args.target_yield < 100:
             raise ParameterError(f"--target-yield must be a percentage between 0 and 100, "

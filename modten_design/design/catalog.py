@@ -146,7 +146,8 @@ def local_search(groups, catalog, max_types, dg, free_list, base_res, evaluate, 
                 break
     say(f"local search done: objective {best_f:.4g} after {len(seen)} candidate designs")
     dbest = catalog[best_a]
-    return dbest, frees.get(tuple(best_a), free_list), best_f
+    tried = [(catalog[list(k)], frees.get(k, free_list), f) for k, f in seen.items()]
+    return dbest, frees.get(tuple(best_a), free_list), best_f, tried
 
 
 def bonmin(nlp, catalog, max_types, dg, x0):
@@ -230,9 +231,10 @@ def round_to_catalog(problem, cand, nlp, search):
         if has_free:
             def refine(dgc):
                 return problem.run_nlp(nlp, dgc, free_list, fix=dgc)[1]
-        dl, fl, ol = local_search(problem.groups, catalog, max_types, dg, free_list,
-                                  cand.evaluation.cases, search, say, o.tolerance,
-                                  o.direction_tolerance, refine)
+        dl, fl, ol, tried = local_search(problem.groups, catalog, max_types, dg, free_list,
+                                         cand.evaluation.cases, search, say, o.tolerance,
+                                         o.direction_tolerance, refine)
+        problem.notes["catalog_tried"] = tried     # the robust stage ranks them too
         comparison["local"] = CatalogRun(ol, time.perf_counter() - t0, problem.counter[0] - c0,
                                          (nlp.G @ dl / MM).tolist())
         best, best_free = ("local", dl), fl

@@ -74,7 +74,7 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  robust=None, robust_samples=4, discrete="auto", init=None, seed=0,
                  max_iter=500, tolerance_report=True, segment_lengths=None,
                  max_length_designs=24, robust_quantile=0.9, target_yield=None,
-                 progress=None,
+                 robust_retune=False, progress=None,
                  options: DesignOptions | None = None) -> Design:
     """Choose neck diameters so that ``robot`` meets the targets of every load case.
 
@@ -161,6 +161,11 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         Budget of neck designs for the segment-length search.
     robust_quantile : float
         The quantile ``robust="quantile"`` minimises (0.9).
+    robust_retune : bool
+        With ``robust="yield"``/``"quantile"``: the measure counts the prints after
+        re-tuning the free tensions to each (the calibrate → ``modten tensions`` loop), on
+        the model and in the sampled check; the designed tensions only meet the nominal
+        targets.
     target_yield : float, optional
         The asked yield (share of prints meeting every target, 0–1): when the design's
         yield is below it, ``success`` is False and ``message`` gives the best yield found,
@@ -187,7 +192,8 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
                  robust_samples=robust_samples, discrete=discrete, init=init, seed=seed,
                  max_iter=max_iter, tolerance_report=tolerance_report,
                  segment_lengths=segment_lengths, max_length_designs=max_length_designs,
-                 robust_quantile=robust_quantile, target_yield=target_yield)
+                 robust_quantile=robust_quantile, target_yield=target_yield,
+                 robust_retune=robust_retune)
     opts = options or _DEFAULTS
     opts = opts.with_(**{k: v for k, v in given.items()
                          if not _is_default(v, getattr(_DEFAULTS, k))})
@@ -389,7 +395,9 @@ def _robust_stage(problem, cand, G):
     dg, T, info = robust_search(problem, G, cand.necks_g, _flat(cand.free),
                                 _sensitivity_model(problem), kind=o.robust,
                                 q=o.robust_quantile, catalog=o.catalog,
-                                max_types=o.max_types, seed=o.seed, say=problem.say)
+                                max_types=o.max_types, seed=o.seed, say=problem.say,
+                                retune=o.robust_retune,
+                                tried=problem.notes.get("catalog_tried", ()))
     free = _split(problem, T, cand.free.pulls_mm)
     return Candidate(G, dg, free, problem.evaluate(G, dg, free)), info
 
@@ -413,15 +421,21 @@ def _accept(nominal, robust, o):
     """Keep the robust design only when the sampled check (the same prints) finds it no
     worse on the robust measure and on every target's 95th percentile."""
     spans = nominal.spans
-    mn = measure_of_errors(nominal.errors, spans, o.robust, o.robust_quantile)
-    mr = measure_of_errors(robust.errors, spans, o.robust, o.robust_quantile)
-    p95_ok = bool(np.all(robust.p95 <= nominal.p95 * (1 + 1e-9) + 1e-15))
+    after = o.robust_retune and nominal.retune_errors is not None
+    En, Er = (nominal.retune_errors, robust.retune_errors) if after else \
+        (nominal.errors, robust.errors)
+    mn = measure_of_errors(En, spans, o.robust, o.robust_quantile)
+    mr = measure_of_errors(Er, spans, o.robust, o.robust_quantile)
+    pn, pr = np.percentile(En, 95, axis=0), np.percentile(Er, 95, axis=0)
+    p95_ok = bool(np.all(pr <= pn * (1 + 1e-9) + 1e-15))
     return (mr <= mn + 1e-12 and p95_ok), mn, mr, p95_ok
 
 
-def _robust_words(o, keep, mn, mr, p95_ok, samples, info) -> str:
+def _robust_words(o, keep, mn, mr, p95_ok, samples, info, same=False) -> str:
     what = ("share of prints missing a target (+10⁻³·p90)" if o.robust == "yield" else
             f"{100 * o.robust_quantile:g} % quantile of the largest error/tolerance")
+    if info.get("after_retune"):
+        what += " after re-tuning the free tensions to each print"
     search = (f"pattern search on the first-order model ({info['evaluations']} candidates, "
               f"{info['steps']} steps)")
     if info.get("flat"):
@@ -430,6 +444,8 @@ def _robust_words(o, keep, mn, mr, p95_ok, samples, info) -> str:
                   "seen by the forward-solved prints)")
     s = (f"robust stage ({o.robust}): {search}; sampled check on "
          f"{samples} common prints: {what} {mn:.4g} nominal, {mr:.4g} robust")
+    if keep and same:
+        return s + ": no better necks found (the free tensions re-chosen)"
     if keep:
         return s + ": the robust design is kept"
     why = "worse on the robust measure" if mr > mn + 1e-12 else \
@@ -450,7 +466,8 @@ def _finish(problem, cand, t_start, *, method, init, choice, comparison, continu
         check_n = samples or ROBUST_CHECK_SAMPLES
         rep_n, rep_r = _yield(problem, cand, check_n), _yield(problem, robust_cand, check_n)
         keep, mn, mr, p95_ok = _accept(rep_n, rep_r, o)
-        stages.append(_robust_words(o, keep, mn, mr, p95_ok, check_n, robust_info))
+        same = np.allclose(robust_cand.necks, cand.necks, rtol=0, atol=1e-9)
+        stages.append(_robust_words(o, keep, mn, mr, p95_ok, check_n, robust_info, same))
         robust_info = {**robust_info, "check_samples": check_n, "nominal_measure": mn,
                        "robust_measure": mr, "kept": bool(keep),
                        "nominal_necks_mm": (cand.necks / MM).tolist(),

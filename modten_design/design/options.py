@@ -46,6 +46,7 @@ class DesignOptions:
     max_length_designs: int = 24
     robust_quantile: float = 0.9
     target_yield: float | None = None
+    robust_retune: bool = False
 
     @classmethod
     def names(cls) -> tuple:
@@ -107,6 +108,9 @@ class DesignOptions:
         if self.robust not in ROBUST_OPTIONS:
             raise ParameterError(f"robust must be None, 'yield', 'quantile', 'expected' or "
                                  f"'worst', got {self.robust!r}")
+        if not isinstance(self.robust_retune, bool):
+            raise ParameterError(f"robust_retune must be True or False, got "
+                                 f"{self.robust_retune!r}")
         for name in ("robust_quantile", "target_yield"):
             v = getattr(self, name)
             if v is None and name == "target_yield":

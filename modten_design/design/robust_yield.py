@@ -72,6 +72,7 @@ class RobustMeasure:
     offsets: np.ndarray
     require_met: bool
     p95_cap: np.ndarray | None = None
+    retune: bool = False
     evals: int = 0
     cache: dict = field(default_factory=dict)
 
@@ -102,7 +103,7 @@ class RobustMeasure:
         out = (math.inf, ev, None)
         if all(r.converged for r in ev.cases):
             S = self.model.at(necks, self._free_dict(T), ev.cases)
-            E = LinearModel(S).errors(self.offsets)
+            E = self.model_errors(S, T)
             val = measure_of_errors(E, S.spans, self.kind, self.q)
             if self.p95_cap is not None and np.any(p95_of(E, S.spans) > self.p95_cap + 1e-9):
                 val = math.inf         # the sampled check would refuse it
@@ -115,6 +116,14 @@ class RobustMeasure:
             out = (val, ev, S)
         self.cache[key] = out
         return out
+
+    def model_errors(self, S, T):
+        """The first-order errors of the prints; with ``retune`` after re-choosing the free
+        tensions per print (within their bounds)."""
+        if not self.retune or not len(T):
+            return LinearModel(S).errors(self.offsets)
+        lo, hi = self.bounds()
+        return LinearModel(S, lo, hi, np.asarray(T, float)).errors(self.offsets, retune=True)
 
     def tune(self, necks, T, q0=None, levels=41, rounds=2):
         """Free tensions for ``necks`` chosen on the first-order model: a Gauss–Newton step
@@ -146,7 +155,9 @@ class RobustMeasure:
                 return measure_of_errors(E, S.spans, self.kind, self.q)
 
             cur_v = value(cur_T)
-            for k in range(len(T)):
+            # re-tuned after printing, the designed tensions only need to meet the nominal
+            # targets: the Gauss–Newton step; else scan for the best measure
+            for k in range(0 if self.retune else len(T)):
                 col = np.abs(S.J_free[:, k]) * w
                 width = 1.0 / max(float(col.max(initial=0.0)), 1e-12)
                 for t in np.clip(T_ls[k] + np.linspace(-2, 2, levels) * width, lo[k], hi[k]):
@@ -167,20 +178,34 @@ class RobustMeasure:
 
 
 def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
-                  max_types=None, seed=0, samples=MODEL_SAMPLES, max_evals=150, say=None):
+                  max_types=None, seed=0, samples=MODEL_SAMPLES, max_evals=150, say=None,
+                  retune=False, tried=()):
     """The pattern search of the robust stage from the design ``G @ necks_g`` (m) with free
     tensions ``T`` (N, in the prepared cases' order).  Returns ``(necks_g, T, info)``:
     ``info`` holds the measures of the start and the result, the evaluations and steps."""
     say = say or (lambda m: None)
     n = G.shape[0]
     offsets = print_offsets(n, samples, problem.options.print_tolerance, seed + 104729)
-    meas0 = RobustMeasure(problem, model, kind, q, offsets, require_met=False)
+    retune = bool(retune and len(T))
+    meas0 = RobustMeasure(problem, model, kind, q, offsets, require_met=False, retune=retune)
     v_start, ev0, S0 = meas0.at(G @ necks_g, T)
-    cap = None if S0 is None else p95_of(LinearModel(S0).errors(offsets), S0.spans)
+    cap = None if S0 is None else p95_of(meas0.model_errors(S0, T), S0.spans)
     meas = RobustMeasure(problem, model, kind, q, offsets, require_met=bool(ev0.success),
-                         p95_cap=cap)
+                         p95_cap=cap, retune=retune)
     v, ev, T = meas.tune(G @ necks_g, np.asarray(T, float))
     dg = np.asarray(necks_g, float).copy()
+    # the catalog search's other candidates (forward-solved, tensions refined) that meet
+    # the targets nominally, ranked by the robust measure: the best one starts the search
+    ranked = 0
+    for dgc, frc, _f in tried:
+        Tc = np.concatenate([np.asarray(t, float) for t in frc.tensions]) if frc.tensions \
+            else np.zeros(0)
+        vc, evc, _S = meas.at(G @ np.asarray(dgc, float), Tc)
+        ranked += 1
+        if vc < v - 1e-9:
+            v, ev, T, dg = vc, evc, Tc, np.asarray(dgc, float).copy()
+    if ranked:
+        say(f"robust search: {ranked} catalog candidates ranked, best measure {v:.4g}")
     say(f"robust search ({kind}): first-order measure {v_start:.4g} at the nominal design, "
         f"{v:.4g} with the tensions re-chosen")
     lo, hi = problem.lo, problem.hi
@@ -234,6 +259,7 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
         say(f"robust search: necks {', '.join(f'{x / MM:.2f}' for x in dg)} mm, measure "
             f"{v:.4g}")
     info = {"measure": kind, "quantile": q if kind == "quantile" else None,
+            "after_retune": retune,
             "model_samples": int(samples), "start_measure": float(v_start),
             "measure_found": float(v), "evaluations": int(meas.evals + meas0.evals),
             "steps": int(steps), "flat": bool(flat)}

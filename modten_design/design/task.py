@@ -14,6 +14,7 @@ last module).  A task file::
     robust = "yield"                  # or "quantile", "expected", "worst"; omit: nominal
     robust_quantile_percent = 90      # the quantile robust = "quantile" minimises
     target_yield_percent = 90         # asked yield: below it the design is NOT MET
+    robust_retune = false             # robust for the prints after re-tuning the tensions
     robust_samples = 4
     discrete = "auto"                 # catalogs: "auto" (default), "local", "bonmin", "both"
     seed = 0
@@ -73,7 +74,7 @@ _TOP = {"robot", "name", "description", "design", "limits", "manufacturing", "ca
         "stiffness"}
 _DESIGN = {"tolerance_mm", "direction_tolerance_deg", "print_tolerance_mm", "monte_carlo",
            "robust", "robust_samples", "discrete", "seed", "max_iter", "init_mm",
-           "robust_quantile_percent", "target_yield_percent"}
+           "robust_quantile_percent", "target_yield_percent", "robust_retune"}
 _LIMITS = {"tension_n", "bend_deg"}
 _STIFFNESS = {"law_file", "kind"}
 _MANUF = {"neck_range_mm", "catalog_mm", "max_types", "sections", "segment_lengths_mm",
@@ -299,6 +300,11 @@ def task_from_dict(d: dict, source: str = "<task>", base_dir=None) -> Task:
                                  f"\"quantile\", \"expected\" or \"worst\", got "
                                  f"{des['robust']!r}")
         opts["robust"] = des["robust"]
+    if "robust_retune" in des:
+        if not isinstance(des["robust_retune"], bool):
+            raise ParameterError(f"{source}: robust_retune in [design] must be true or false, "
+                                 f"got {des['robust_retune']!r}")
+        opts["robust_retune"] = des["robust_retune"]
     for key, opt in (("robust_quantile_percent", "robust_quantile"),
                      ("target_yield_percent", "target_yield")):
         if key in des:
