@@ -111,6 +111,21 @@ def main():
                 "default": model.default == name}
         if labels == "exact":
             physics = model.physics
+            # the live path: one linear step from a precomputed 0.5° table
+            _, build, _ = timed(lambda: model.estimate(held.where(np.arange(len(held)) < n),
+                                                       method="table"))
+            est, ewall, ecpu = timed(lambda: model.estimate(held, method="table"))
+            th, la = est.theta.reshape(m, n), est.lam.reshape(m, n)
+            one = held.where(np.arange(len(held)) < n)
+            singles = [timed(lambda: model.estimate(one, method="table"))[1:]
+                       for _ in range(20)]
+            results["table"] = {
+                "build_wall_s": build, "direction_rms_deg": direction_rms(th, la, th0, la0),
+                "estimate_ms_per_reading_batch": ewall / m * 1e3,
+                "estimate_cpu_ms_per_reading_batch": ecpu / m * 1e3,
+                "estimate_ms_single_reading": float(np.median([w for w, _ in singles]) * 1e3),
+                "estimate_cpu_ms_single_reading": float(np.median([c for _, c in singles])
+                                                        * 1e3)}
     # beyond the paper: the same units calibrated on a rig tilted 60° (the boards' turn
     # becomes observable); physics only
     tilt = np.array([60 * DEG, 0.0])
@@ -195,6 +210,11 @@ def main():
               f"{r['estimate_ms_per_reading_batch']:>8.2f} "
               f"{r['estimate_cpu_ms_per_reading_batch']:>6.2f} "
               f"{r['estimate_ms_single_reading']:>9.1f}")
+    t = results["table"]
+    print(f"physics, method='table' (0.5° table, built in {t['build_wall_s']:.1f} s): "
+          f"direction {t['direction_rms_deg']:.2f}° RMS, {t['estimate_ms_per_reading_batch']:.2f}"
+          f" ms a reading in a batch, {t['estimate_ms_single_reading']:.2f} ms wall / "
+          f"{t['estimate_cpu_ms_single_reading']:.2f} ms CPU for one reading alone")
     print(f"boards' turn about their axis (unobservable in the rig): "
           f"{results['mount_turn_deg_rms']:.2f}° RMS")
     for k, r in budget.items():

@@ -108,3 +108,15 @@ def test_a_tilted_rig_sees_the_boards_turn(tmp_path):
     assert fit.success
     assert fit.sigma["mount_z"] < 0.3 * DEG
     assert abs(fit.unit.mount[2] - 3 * DEG) < 0.5 * DEG
+
+
+def test_the_table_step_agrees_with_gauss_newton():
+    rng = np.random.default_rng(6)
+    q = random_tilts(100, 40 * DEG, rng)
+    unit = UnitCalibration(gain=0.97, coil_tilt=np.array([0.01, 0.02]))
+    f = joint_field(SPEC, q, unit) * 1.02 + rng.normal(0, 0.1e-6, (100, 3))
+    est = PhysicsEstimator(SPEC, {2: unit})
+    a = est.estimate(f, np.full(100, 2))
+    b = est.estimate(f, np.full(100, 2), method="table")
+    assert np.abs(a.q - b.q).max() < 0.02 * DEG
+    np.testing.assert_allclose(b.sigma, a.sigma, rtol=0.05)

@@ -47,6 +47,9 @@ def register(sub):
                    help="chain every waypoint to a shape (adds tip_x_mm, tip_y_mm, tip_z_mm)")
     e.add_argument("--estimator", choices=("physics", "learned"),
                    help="default: the model's (the better on held-out data)")
+    e.add_argument("--method", choices=("newton", "table"), default="newton",
+                   help="the physics estimator's inversion: Gauss-Newton, or one step from a "
+                        "0.5 deg table (built first, ~1 s a joint; then ~0.1 ms a reading)")
     e.add_argument("-o", "--output", required=True, metavar="EST.csv")
     e.add_argument("--plot", metavar="FILE", help="picture of the shapes (needs --robot; "
                                                   ".png, .svg, .pdf, .jpg)")
@@ -171,7 +174,7 @@ def run_estimate(args):
             run, wp = uniq[bad[0]]
             raise DataError(f"run {run}, waypoint {wp} has {counts[bad[0]]} of the robot's "
                             f"{n} joints: a shape needs every joint", path=args.samples)
-    est = model.estimate(r, args.estimator)
+    est = model.estimate(r, args.estimator, method=args.method)
     if robot is not None:
         from ..sensing import Kinematics, chain_shape
         order = np.lexsort((r.joint, inv.ravel()))

@@ -74,10 +74,15 @@ class SensingModel:
             return self.learned
         raise ParameterError(f"estimator must be physics or learned, got {name!r}")
 
-    def estimate(self, readings: Readings, estimator: str | None = None):
-        """Joint estimates of ``readings`` by the default (or the named) estimator."""
-        return self.estimator(estimator).estimate(readings.field, readings.joint,
-                                                  describe=readings.describe)
+    def estimate(self, readings: Readings, estimator: str | None = None, *,
+                 method: str = "newton"):
+        """Joint estimates of ``readings`` by the default (or the named) estimator;
+        ``method`` is the physics estimator's ("newton" or "table")."""
+        est = self.estimator(estimator)
+        if est is self.physics:
+            return est.estimate(readings.field, readings.joint, method=method,
+                                describe=readings.describe)
+        return est.estimate(readings.field, readings.joint, describe=readings.describe)
 
     def check_hardware(self, spec: SensingSpec, source: str) -> None:
         """Refuse a robot whose coil is not the model's."""

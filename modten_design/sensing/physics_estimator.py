@@ -25,6 +25,7 @@ __all__ = ["JointEstimates", "PhysicsEstimator", "GRID_BEND"]
 GRID_BEND = 60 * DEG      #: the starting grid covers bends up to this
 SCALE_SIGMA = 0.03        #: prior 1-σ of a reading's field scale
 CHUNK = 1024              #: readings solved together
+TABLE_STEP = 0.5 * DEG    #: spacing of the table of method="table"
 WEAK = 0.25               #: a field below this share of the model's weakest is refused
 
 
@@ -101,11 +102,69 @@ class PhysicsEstimator:
             g = self._grids[joint] = (q, b / nb[:, None], float(nb.min()))
         return g
 
+    def _table(self, joint: int):
+        """A fine table of the unit's field and its Jacobian over the tilt coordinates
+        (built on first use, :data:`TABLE_STEP` spacing)."""
+        key = ("table", joint)
+        t = self._grids.get(key)
+        if t is None:
+            k = int(np.ceil(GRID_BEND / TABLE_STEP))
+            x = np.arange(-k, k + 1) * TABLE_STEP
+            qx, qy = np.meshgrid(x, x)
+            q = np.column_stack([qx.ravel(), qy.ravel()])
+            q = q[np.hypot(q[:, 0], q[:, 1]) <= GRID_BEND]
+            unit = self.unit(joint)
+            b = joint_field(self.spec, q, unit)
+            h = 1e-6
+            J = np.stack([(joint_field(self.spec, q + h * e, unit) - b) / h
+                          for e in np.eye(2)], axis=-1)
+            t = self._grids[key] = (q, b, J)
+        return t
+
+    def _tables(self, joints: tuple):
+        """The tables of ``joints`` stacked, with one k-d tree over (normalised field,
+        joint × 10): a query finds the nearest point of the reading's own joint."""
+        key = ("tables", joints)
+        t = self._grids.get(key)
+        if t is None:
+            from scipy.spatial import cKDTree
+            parts = [self._table(j) for j in joints]
+            q = np.vstack([p[0] for p in parts])
+            b = np.vstack([p[1] for p in parts])
+            J = np.vstack([p[2] for p in parts])
+            tag = np.concatenate([np.full(len(p[0]), 10.0 * j) for p, j in zip(parts, joints)])
+            nb = b / np.linalg.norm(b, axis=1, keepdims=True)
+            t = self._grids[key] = (q, b, J, cKDTree(np.column_stack([nb, tag])))
+        return t
+
+    def _table_step(self, joints, f):
+        """Per reading: the nearest table point by field direction, then one linear
+        least-squares step in (δq, s) with the scale's prior."""
+        tq, tb, tJ, tree = self._tables(tuple(int(j) for j in np.unique(joints)))
+        fn = f / np.linalg.norm(f, axis=1, keepdims=True)
+        _, near = tree.query(np.column_stack([fn, 10.0 * joints]))
+        b, J = tb[near], tJ[near]
+        n = f.shape[0]
+        w = np.array([1 / SIGMA_FIELD] * 3 + [1 / SCALE_SIGMA])
+        # f ≈ (1 + s)(b + J δq) ≈ b + s b + J δq: unknowns (δq, s), prior s ~ 0
+        A = np.zeros((n, 4, 3))
+        A[:, :3, :2] = J
+        A[:, :3, 2] = b
+        A[:, 3, 2] = 1.0
+        r = np.zeros((n, 4))
+        r[:, :3] = f - b
+        A *= w[None, :, None]
+        r *= w[None, :]
+        AtA = np.einsum("mka,mkb->mab", A, A)
+        x = np.linalg.solve(AtA, np.einsum("mka,mk->ma", A, r)[..., None])[..., 0]
+        return tq[near] + x[:, :2], np.linalg.inv(AtA)[:, :2, :2]
+
     def weakest_field(self, joint: int) -> float:
         """The weakest field the model predicts over the grid's bends, T."""
         return self._grid(int(joint))[2]
 
-    def estimate(self, fields, joints, *, max_iter: int = 8, describe=None) -> JointEstimates:
+    def estimate(self, fields, joints, *, method: str = "newton", max_iter: int = 8,
+                 describe=None) -> JointEstimates:
         """Estimate joint angles from debiased fields.
 
         Parameters
@@ -114,6 +173,10 @@ class PhysicsEstimator:
             T, sensor axes.
         joints : ndarray of int, shape (n,)
             1-based joint of each reading.
+        method : {"newton", "table"}
+            Gauss–Newton on the field model (default), or one linear step from the nearest
+            point of a precomputed 0.5° table of the field and its Jacobian (built on first
+            use; a live robot's one reading at a time; agrees with "newton" to ~0.01°).
         describe : callable, optional
             ``describe(i)`` names reading i in messages (e.g. ``Readings.describe``).
 
@@ -129,6 +192,8 @@ class PhysicsEstimator:
             raise ParameterError("fields must be (n, 3) and joints (n,)")
         n = f.shape[0]
         q0 = np.zeros((n, 2))
+        if method not in ("newton", "table"):
+            raise ParameterError(f"method must be newton or table, got {method!r}")
         for j in np.unique(joints):
             idx = np.flatnonzero(joints == j)
             gq, gb, weakest = self._grid(int(j))
@@ -140,10 +205,15 @@ class PhysicsEstimator:
                 raise DataError(f"{name}: the debiased field is {norm[bad[0]] * 1e6:.2f} µT, "
                                 f"too weak for the model (its weakest is {weakest * 1e6:.1f} "
                                 "µT): was the coil on, and is the model of this coil?")
-            q0[idx] = gq[np.argmax((f[idx] / norm[:, None]) @ gb.T, axis=1)]
+            if method == "newton":
+                q0[idx] = gq[np.argmax((f[idx] / norm[:, None]) @ gb.T, axis=1)]
         q, cov = np.zeros((n, 2)), np.zeros((n, 2, 2))
         ok, nit = np.zeros(n, bool), 0
-        for s in range(0, n, CHUNK):                 # pieces that stay in the cache
+        if method == "table":
+            q, cov = self._table_step(joints, f)
+            ok[:] = np.linalg.norm(q, axis=1) <= GRID_BEND
+            nit = 1
+        for s in range(0, n if method == "newton" else 0, CHUNK):                 # pieces that stay in the cache
             sl = slice(s, s + CHUNK)
             q[sl], _, cov[sl], ok[sl], it = self._solve(joints[sl], f[sl], q0[sl], max_iter)
             nit = max(nit, it)
