@@ -19,6 +19,8 @@ from modten_design.units import DEG, MM
 
 E = TPU_95A.youngs_modulus
 TINY = MeshSpec(n_square=2, n_ring=1, n_axial=6)
+#: for identities that hold on any mesh (mirror symmetry, M = dW/dθ): the fewest layers
+IDENTITY = MeshSpec(n_square=2, n_ring=1, n_axial=3)
 
 
 def test_slender_cylinder_pure_moment_matches_beam_theory():
@@ -91,7 +93,7 @@ def test_small_angle_limit_agrees_with_linear_elastic_solve():
 
 def test_moment_is_odd_in_angle():
     joint = reference_joint(4.0)
-    m = hex_mesh(joint, TINY)
+    m = hex_mesh(joint, IDENTITY)
     for bc in fea.BCS:
         up = solve_bending(joint, TPU_95A, bc=bc, mesh=m, angles=np.radians([0, 8, 16]))
         down = solve_bending(joint, TPU_95A, bc=bc, mesh=m, angles=np.radians([0, -8, -16]))
@@ -101,11 +103,12 @@ def test_moment_is_odd_in_angle():
 
 
 def test_moment_is_the_derivative_of_the_stored_energy():
-    # M = dW/dθ: the trapezoid/Simpson integral of M equals the strain energy at the end
+    # M = dW/dθ: the Simpson integral of M equals the strain energy at the end (an identity
+    # of the discrete model on any mesh; 5° steps leave a quadrature error of ~5e-5)
     joint = reference_joint(3.5)
-    angles = np.radians(np.arange(0, 21, 2.5))
+    angles = np.radians(np.arange(0, 21, 5.0))
     for bc in ("pivot", "face", "moment"):   # under "tendon" the tendons do work too
-        c = solve_bending(joint, TPU_95A, bc=bc, quality=TINY, angles=angles)
+        c = solve_bending(joint, TPU_95A, bc=bc, quality=IDENTITY, angles=angles)
         from scipy.integrate import simpson
         work = simpson(c.moment, x=c.angle)
         assert work == pytest.approx(c.energy[-1], rel=2e-4)
@@ -133,7 +136,8 @@ def test_pivot_and_moment_bc_agree_at_small_angle_and_differ_at_large():
 def test_stiffness_converges_under_refinement():
     joint = reference_joint(6.0)
     specs = [MeshSpec(2, 1, 4), MeshSpec(2, 1, 8), MeshSpec(4, 1, 12)]
-    ks = [solve_bending(joint, TPU_95A, quality=s, angles=np.radians([0, 15])).moment[1]
+    # at 5°: the discretisation's convergence, with fewer Newton steps than at 15°
+    ks = [solve_bending(joint, TPU_95A, quality=s, angles=np.radians([0, 5])).moment[1]
           for s in specs]
     d1, d2 = abs(ks[1] - ks[0]), abs(ks[2] - ks[1])
     assert d2 < 0.5 * d1
