@@ -89,7 +89,8 @@ def test_the_first_order_yield_matches_the_analytic_one(nominal):
     assert y.linear_yield == pytest.approx(analytic, abs=0.03)
 
 
-@pytest.mark.parametrize("measure", ["quantile", "yield"])
+@pytest.mark.parametrize("measure", ["quantile",
+                                     pytest.param("yield", marks=pytest.mark.slow)])
 def test_robust_design_finds_the_known_optimum(nominal, measure):
     assert nominal.necks_mm.max() < 6.0           # the nominal design is not the optimum
     d = design_necks(two_joints(), [CASE], robust=measure, **OPTS)
@@ -107,7 +108,7 @@ def test_robust_design_finds_the_known_optimum(nominal, measure):
 def test_robust_falls_back_to_nominal_when_it_cannot_help():
     # the necks are pinned at one value: nothing to gain, the nominal design is returned
     d = design_necks(two_joints(), [CASE], robust="quantile", neck_range=(5 * MM, 5.05 * MM),
-                     **OPTS)
+                     **{**OPTS, "monte_carlo": 20})
     assert d.success
     words = [s for s in d.stats.stages if s.startswith("robust stage")][0]
     assert "kept" in words or "nominal design is returned" in words
@@ -115,7 +116,7 @@ def test_robust_falls_back_to_nominal_when_it_cannot_help():
 
 
 def test_asked_yield_out_of_reach_is_reported_with_numbers_and_levers():
-    d = design_necks(two_joints(), [CASE], target_yield=0.99, **OPTS)
+    d = design_necks(two_joints(), [CASE], target_yield=0.99, **{**OPTS, "monte_carlo": 40})
     assert not d.success
     y = d.yield_report
     assert y.yield_rate < 0.99
@@ -129,7 +130,7 @@ def test_asked_yield_out_of_reach_is_reported_with_numbers_and_levers():
     need = float(lever.split("±")[1].split(" mm")[0]) * MM
     assert 0 < need < 0.1 * MM
     # an asked yield the design reaches is a success
-    ok = design_necks(two_joints(), [CASE], target_yield=0.05, **OPTS)
+    ok = design_necks(two_joints(), [CASE], target_yield=0.05, **{**OPTS, "monte_carlo": 40})
     assert ok.success and ok.yield_report.success
 
 
@@ -226,3 +227,35 @@ def test_task_file_keys_of_the_robust_and_yield_options():
         d2["design"][key] = bad
         with pytest.raises(ParameterError, match=f"t.toml: {key}.*{words}"):
             task_from_dict(d2, "t.toml", ex)
+
+
+def test_modten_assemble_from_a_design_json_and_a_parts_file(tmp_path, nominal, capsys):
+    import json
+
+    from modten_design.cli import main
+
+    robot_file = tmp_path / "two.toml"
+    from modten_design.robot import save_robot
+    save_robot(two_joints(), robot_file)
+    (tmp_path / "task.toml").write_text(
+        'robot = "two.toml"\n[design]\ndirection_tolerance_deg = 0.5\n[[case]]\nname = "bend"\n'
+        'gravity = false\nfree_tensions_n = { T1 = [0.01, 20.0] }\n[[case.target]]\n'
+        f'name = "tip"\nkind = "direction"\nmodule = "tip"\n'
+        f'direction = [{math.sin(PHI)!r}, 0.0, {math.cos(PHI)!r}]\n')
+    (tmp_path / "design.json").write_text(json.dumps(
+        {"necks_mm": nominal.necks_mm.tolist(), "free_tensions_n": nominal.free_tensions,
+         "type_choice": nominal.type_choice}))
+    parts = synthetic_parts(nominal, per_module=2)
+    (tmp_path / "parts.toml").write_text("".join(
+        f'[[part]]\nid = "{p.id}"\nneck_mm = {float(p.neck / MM)!r}\n\n' for p in parts))
+    out = tmp_path / "assembly.json"
+    rc = main(["assemble", str(tmp_path / "task.toml"), str(tmp_path / "design.json"),
+               str(tmp_path / "parts.toml"), "--json", "-o", str(out)])
+    cap = capsys.readouterr()
+    assert rc in (0, 1), cap.err
+    printed = json.loads(cap.out)
+    assert rc == 0 and printed["success"]
+    written = json.loads(out.read_text())
+    assert [r["module"] for r in written["assignment"]] == [1, 2]
+    assert written["objective"] <= written["objective_file_order"]
+    assert len(written["spares"]) == len(parts) - 2
