@@ -22,6 +22,9 @@ common random numbers, :func:`print_offsets`) and reports
 * when the yield is below the asked one: the levers, with numbers from the linear model of
   the same sensitivities (the print tolerance that would reach it; the yield with the
   driving necks measured and sorted; a free tension per case; a second tendon).
+
+Sources (the Wilson interval, common random numbers, the complementarity model):
+docs/references.md, "Design under print tolerance".
 """
 from __future__ import annotations
 
