@@ -558,6 +558,12 @@ for aid, files, names in [
     case(f"assemble-{aid}", ["assemble", "t.toml", "d.json", "p.toml"], {**ASM, **files}, names)
 case("assemble-output-folder", ["assemble", "t.toml", "d.json", "p.toml", "-o", "adir"],
      {**ASM, "adir": None}, "adir")
+case("design-target-yield-out", ["design", "t.toml", "--target-yield", "150"],
+     {"r.toml": R, "t.toml": T}, "--target-yield")
+task_case("target-yield-over", sub(T, "monte_carlo = 0", "target_yield_percent = 100"),
+          "target_yield_percent")
+task_case("robust-retune-int", sub(T, "monte_carlo = 0", "robust_retune = 1"),
+          "robust_retune")
 
 # =========================================================================== shape arguments
 for id, extra, names in [
