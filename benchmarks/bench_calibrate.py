@@ -10,8 +10,18 @@ residuals (only the derivatives are missing).
 
 Prints a table and writes benchmarks/results/calibrate.json.
 
-Run: python benchmarks/bench_calibrate.py
-Goal: the calibration (without cross-validation) <= 5 s on 2 cores.
+Second part (``--servo``; ``--servo-only`` skips the first): the 1,600-pose fit of a
+robot of the size users bring (modten_design.calibration.servo: 3 sections × 10 modules,
+9 signed displacement-controlled tendons with pretension, 0.5 mm mocap noise, a mocap frame
+offset), fitting section scales, tendon zeros and the base frame (and once more with the
+marker offset), then validated on 400 held-out poses; next to the previous path (one
+residual-and-Jacobian evaluation by per-pose solve_shape and per-pose sensitivities,
+CalibrationProblem, measured on 160 poses and scaled to 1,600: the fit needs 20-40 such
+evaluations).  Writes benchmarks/results/calibrate_servo.json.
+
+Run: python benchmarks/bench_calibrate.py [--servo | --servo-only]
+Goals: the 10-module calibration (without cross-validation) <= 5 s on 2 cores; the
+1,600-pose fit <= 60 s on 2 cores (moonshot 15 s).
 """
 import json
 import os
@@ -126,5 +136,81 @@ def main():
     print(f"wrote {out}")
 
 
+def servo():
+    """The 1,600-pose fit of the servo robot, next to the previous per-pose path."""
+    import resource
+    import sys
+
+    from modten_design.calibration import predict, servo_measurements, servo_robot
+    from modten_design.calibration.servo import SERVO_TRUTH
+    from modten_design.units import MM
+
+    nominal, truth = servo_robot(), servo_robot(truth=True)
+    t0 = time.perf_counter()
+    train = servo_measurements(truth, 1600, seed=0, name="train")
+    val = servo_measurements(truth, 400, seed=1000, name="val")
+    t_gen = time.perf_counter() - t0
+    rows, out = [], {"poses": 1600, "validation_poses": 400, "modules": 30, "tendons": 9,
+                     "cores": len(os.sched_getaffinity(0)), "generate_s": t_gen}
+    for label, fit in (("scales + zeros + base frame", "section_scale,tendon_zero,base_frame"),
+                       ("... + marker offset",
+                        "section_scale,tendon_zero,base_frame,marker_offset")):
+        t0, c0 = time.perf_counter(), time.process_time()
+        cal = calibrate(nominal, train, fit, cv=False, progress=sys.stderr.isatty())
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+        pred = predict(cal.robot, val)
+        rows.append((label, dt, dc, cal.nfev, cal.rmse_after.position / MM,
+                     pred.rmse.position / MM, pred.rmse.aligned / MM, len(cal.gauges),
+                     cal.identifiable))
+        out[fit] = {"time_s": dt, "cpu_s": dc, "nfev": cal.nfev, "success": cal.success,
+                    "identifiable": cal.identifiable, "condition": cal.condition,
+                    "gauges": [g.name for g in cal.gauges],
+                    "fit_rmse_mm": cal.rmse_after.position / MM,
+                    "val_rmse_mm": pred.rmse.position / MM,
+                    "val_rmse_aligned_mm": pred.rmse.aligned / MM,
+                    "values": {n: cal.shown(n)[0] for n in cal.names},
+                    "std_errors": {n: cal.shown(n)[1] for n in cal.names}}
+    # the previous path: per-pose forward solves and sensitivities (one evaluation)
+    from modten_design.calibration import expand_fit as expand
+    params = expand(nominal, "section_scale,tendon_zero,base_rotation",
+                    pulled=nominal.tendon_names)
+    sub = train.subset(range(0, 1600, 10))
+    pb = CalibrationProblem(nominal, sub, params, compiled=True)
+    th = np.array([p.start for p in params])
+    pb.residuals(th)                          # builds and warms up
+    th[0] *= 1.01
+    t0, c0 = time.perf_counter(), time.process_time()
+    pb.residuals(th)
+    t_old = (time.perf_counter() - t0) * 10
+    from modten_design.calibration.engine import BatchProblem
+    bp = BatchProblem(nominal, train, params, compiled=True)
+    bp.evaluate(th / np.r_[1.01, np.ones(len(th) - 1)])
+    t0 = time.perf_counter()
+    bp.evaluate(th)
+    t_new = time.perf_counter() - t0
+    out["evaluation_1600_s"] = {"previous_per_pose": t_old, "batched": t_new}
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"servo robot: 30 modules, 9 signed tendons, {out['cores']} cores (machine shared: "
+          "compare the ratios); 1,600 training and 400 held-out poses")
+    print(f"{'fit':<30} {'wall s':>7} {'CPU s':>7} {'evals':>6} {'fit mm':>7} {'val mm':>7} "
+          f"{'aligned':>8} {'gauges':>7}")
+    for r in rows:
+        print(f"{r[0]:<30} {r[1]:>7.1f} {r[2]:>7.1f} {r[3]:>6} {r[4]:>7.2f} {r[5]:>7.2f} "
+              f"{r[6]:>8.2f} {r[7]:>7}{'' if r[8] else '  NOT identifiable'}")
+    print(f"one residual+Jacobian evaluation at 1,600 poses: previous per-pose path "
+          f"{t_old:.1f} s (160 poses x 10), batched {t_new:.2f} s ({t_old / t_new:.0f}x)")
+    print(f"goal: 1,600-pose fit <= 60 s: {'met' if rows[0][1] <= 60 else 'MISSED'} "
+          f"({rows[0][1]:.1f} s); peak RSS {out['peak_rss_mb']:.0f} MB; truth: "
+          f"{SERVO_TRUTH['section_scale']}")
+    path = Path(__file__).parent / "results" / "calibrate_servo.json"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(json.dumps(out, indent=2, default=float) + "\n")
+    print(f"wrote {path}")
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+    if "--servo-only" not in sys.argv:
+        main()
+    if "--servo" in sys.argv or "--servo-only" in sys.argv:
+        servo()
