@@ -53,11 +53,25 @@ def test_hot_path_matches_solve_shape(cache, n, k, seg, radius, gravity, loads):
     data = model.make_data()
     ref = None
     for t in loads:                  # one warm chain: each solve from the previous one
-        model.solve(data, t)
+        tensions = dict(zip(robot.tendon_names, t))
         # the same chain on solve_shape (standing under gravity a robot may have several
         # equilibria: a warm start follows its branch)
-        ref = solve_shape(robot, tensions=dict(zip(robot.tendon_names, t)), compiled=False,
-                          planar=False, tol=1e-13, q0=ref)
+        try:
+            ref = solve_shape(robot, tensions=tensions, compiled=False, planar=False,
+                              tol=1e-13, q0=ref)
+        except ConvergenceError:
+            # beyond what the joints hold: the hot path says so too, or (another Newton
+            # path) finds a converged equilibrium that solve_shape confirms from there
+            try:
+                model.solve(data, t)
+            except ConvergenceError:
+                continue
+            assert data.residual <= 1e-10
+            again = solve_shape(robot, tensions=tensions, planar=False, q0=data.q.copy())
+            np.testing.assert_allclose(again.q, data.q, rtol=0, atol=1e-8)
+            ref = again
+            continue
+        model.solve(data, t)
         assert data.residual <= 1e-10
         # the same equilibrium: a residual of 1e-10 N·m moves a joint by ~tol / k
         np.testing.assert_allclose(data.tip, ref.tip, rtol=0, atol=1e-9)

@@ -277,7 +277,7 @@ def test_warm_driver_keeps_its_factor_and_restores_a_failed_start(cache, rng):
                                    atol=1e-13)
         full, res = warm.info[2], warm.info[3]
         assert (full, res) == ((1, 1) if k == 0 else (0, 2)), warm.info
-        assert warm.info[4] == pytest.approx(warm.z @ warm.z, rel=1e-12)
+        assert warm.info[4] == pytest.approx((warm.z ** 2).max(), rel=1e-12)   # block 1
     start = warm.z.copy()
     warm.opt[1] = 0                      # no iteration allowed: the iteration limit
     warm.p[:] += 1.0

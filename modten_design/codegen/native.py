@@ -155,18 +155,30 @@ static void mtd_step(const mtd_work* k, const casadi_real* F, casadi_real* s,
 }
 /* The Newton of MTD_SOLVE and MTD_WARM.  z (in: the start, out: the last iterate), p,
    opt = {tol, max_iter, max_step, ...}, info = {iterations, residual max-norm, full
-   evaluations, residual evaluations, z.z}; iw, w: the system's work arrays; A, d: the
+   evaluations, residual evaluations, the largest squared norm of z's blocks of `block`
+   entries (block 1: max z_i^2)}; iw, w: the system's work arrays; A, d: the
    Cholesky factor and its pivots' reciprocals; *kept: in, 1 when A, d hold a positive
    definite factor (of an earlier point) to take chord steps on first; out, 1 when they
    hold one after a converged solve.  The chord steps go on to ||F||^2 <= ref_phi * NZ tol^2
    and max|F| <= ref_max tol.
    Returns 0 converged, 1 iteration limit, 2 line search stalled, 3 residual not finite,
    4 Jacobian not positive definite, 5 evaluation failed. */
-#define MTD_END(code) { info[2] = k.n_full; info[3] = k.n_res; info[4] = mtd_dot(z, z); \
+#define MTD_END(code) { info[2] = k.n_full; info[3] = k.n_res; \
+                        info[4] = mtd_blockmax(z, block); \
                         *kept = (code) == 0 && good; return code; }
+static casadi_real mtd_blockmax(const casadi_real* z, casadi_int block) {
+  casadi_real m = 0, s; casadi_int i, j;
+  if (block < 1) block = 1;
+  for (i = 0; i + block <= MTD_NZ; i += block) {
+    for (s = 0, j = 0; j < block; ++j) s += z[i + j] * z[i + j];
+    if (!(s <= m)) m = s;
+  }
+  return m;
+}
 static int mtd_newton(casadi_real* z, const casadi_real* p, const casadi_real* opt,
                       casadi_real* info, casadi_int* iw, casadi_real* w, casadi_real* A,
-                      casadi_real* d, int* kept, casadi_real ref_phi, casadi_real ref_max) {
+                      casadi_real* d, int* kept, casadi_real ref_phi, casadi_real ref_max,
+                      casadi_int block) {
   casadi_real F[MTD_NZ], s[MTD_NZ], zt[MTD_NZ], Ft[MTD_NZ];
   casadi_real Fraw[MTD_NF + 1], Jraw[MTD_NJ + 1];
   casadi_real tol = opt[0], max_step = opt[2], gate, phi, phit, t, nf;
@@ -242,13 +254,14 @@ CASADI_SYMBOL_EXPORT int MTD_SOLVE(casadi_real* z, const casadi_real* p,
                                    casadi_int* iw, casadi_real* w) {
   casadi_real A[MTD_NZ * MTD_NZ], d[MTD_NZ];
   int kept = 0;
-  return mtd_newton(z, p, opt, info, iw, w, A, d, &kept, 1e-6, 1e-3);
+  return mtd_newton(z, p, opt, info, iw, w, A, d, &kept, 1e-6, 1e-3, 1);
 }
 /* The hot path: a solve that keeps its factor for the next (fac = {A (NZ*NZ), d (NZ),
    the start z (NZ), flag}: flag 1 when A, d hold a positive definite factor).  From a kept
    factor the solve starts with chord steps (residual evaluations only); a step that does
    not cut ||F|| by 4 hands over to the damped Newton with a fresh factor.  opt[3]: how far
-   below tol the chord steps go (as MTD_SOLVE: 1e-3).  A solve that does not converge
+   below tol the chord steps go (as MTD_SOLVE: 1e-3); opt[4]: the block size of info[4].
+   A solve that does not converge
    leaves z as it was given (the caller's previous equilibrium). */
 CASADI_SYMBOL_EXPORT int MTD_WARM(casadi_real* z, const casadi_real* p,
                                   const casadi_real* opt, casadi_real* info,
@@ -257,12 +270,12 @@ CASADI_SYMBOL_EXPORT int MTD_WARM(casadi_real* z, const casadi_real* p,
   int kept = z0[MTD_NZ] != 0, status; casadi_int i;
   for (i = 0; i < MTD_NZ; ++i) z0[i] = z[i];
   status = mtd_newton(z, p, opt, info, iw, w, fac, fac + MTD_NZ * MTD_NZ, &kept,
-                      opt[3] * opt[3], opt[3]);
+                      opt[3] * opt[3], opt[3], (casadi_int) opt[4]);
   z0[MTD_NZ] = kept;
   if (status) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
   return status;
 }
-/* B cases: Z (B, NZ) row-major, P (B, NP); info (B, 5); status (B). */
+/* B cases: Z (B, NZ) row-major, P (B, NP); info (B, 5); status (B); opt as MTD_SOLVE's. */
 CASADI_SYMBOL_EXPORT void MTD_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,
                                     const casadi_real* opt, casadi_real* info,
                                     casadi_int* status, casadi_int* iw, casadi_real* w) {
@@ -457,7 +470,7 @@ class NativeNewton:
         status = np.zeros(B, dtype=np.int64)
         ranges = split(B, thread_count(threads, B)) if B else []
         twins = self._twins(len(ranges))
-        opt = np.array([tol, max_iter, max_step, refine], dtype=float)
+        opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((max(len(ranges), 1), factor_size(self.nz)))
 
         def work(k, a, b):
@@ -469,9 +482,11 @@ class NativeNewton:
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 
-    def warm(self, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3) -> "WarmNewton":
+    def warm(self, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3,
+             block=1) -> "WarmNewton":
         """A :class:`WarmNewton` on this library: buffers of its own, a kept factor."""
-        return WarmNewton(self, tol=tol, max_iter=max_iter, max_step=max_step, refine=refine)
+        return WarmNewton(self, tol=tol, max_iter=max_iter, max_step=max_step, refine=refine,
+                          block=block)
 
     def _twins(self, k):
         """This evaluator and k − 1 twins (kept: one per part of a threaded batch)."""
@@ -493,21 +508,23 @@ class WarmNewton:
 
     The caller writes the parameters into :attr:`p` (and, to start elsewhere, the start
     into :attr:`z`), calls :meth:`solve` and reads :attr:`z` and :attr:`info` (iterations,
-    residual max-norm, full and residual evaluations, z·z).  A solve that does not converge
+    residual max-norm, full and residual evaluations, the largest squared norm of the
+    blocks of ``block`` entries of z).  A solve that does not converge
     leaves :attr:`z` at its start.  Not thread-safe: one per thread.
     """
 
     __slots__ = ("z", "p", "opt", "info", "factor", "status", "_fn", "_args", "_iw", "_w",
                  "_lib")
 
-    def __init__(self, newton, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3):
+    def __init__(self, newton, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3,
+                 block=1):
         import ctypes
         twin = newton.private()             # work arrays of its own
         self._lib = twin._lib
         self._iw, self._w = twin._iw, twin._w
         self.z = np.zeros(newton.nz)
         self.p = np.zeros(newton.np)
-        self.opt = np.array([tol, max_iter, max_step, refine], dtype=float)
+        self.opt = np.array([tol, max_iter, max_step, refine, block], dtype=float)
         self.info = np.zeros(5)
         self.factor = np.zeros(factor_size(newton.nz))
         self.status = -1

@@ -41,7 +41,7 @@ from ..errors import ConvergenceError, ParameterError
 from .loads import Loads, SolverOptions
 from .newton import Final
 from .shape import Shape
-from .solver import may_cross, problem_for, solve_shape
+from .solver import problem_for, solve_shape
 
 __all__ = ["EquilibriumModel", "EquilibriumData"]
 
@@ -203,8 +203,9 @@ class EquilibriumModel:
         if call is not None:
             status = call(*data._args)
             info = data._info
-            if status == 0 and (info[4] < self._turn2 or
-                                not may_cross(self._problem, data.state)):
+            # info[4]: the largest |ω|² of a joint; below the turn-safe angle no tendon can
+            # have turned against its side (solver.may_cross), else solve_shape checks
+            if status == 0 and info[4] < self._turn2:
                 data._solved = True             # nit, residual: read from info
                 return
             warm = data._warm
@@ -255,7 +256,8 @@ class EquilibriumData:
         self.model = model
         nn = model._newton
         warm = nn.warm(tol=model.tol, max_iter=model._options.max_iter,
-                       max_step=model._options.max_step, refine=model.refine) \
+                       max_step=model._options.max_step, refine=model.refine,
+                       block=model._problem.dof) \
             if nn is not None else None
         self._warm = warm
         self._p = warm.p if warm is not None else np.zeros(len(model._p0))
@@ -263,7 +265,7 @@ class EquilibriumData:
         self.state = warm.z if warm is not None else np.zeros(model._problem.nz)
         self.q = self.state[:model._problem.nq]
         self.tensions = self._p[model._tension_slice]
-        # the C call and its buffers (iterations, residual, evaluations, z·z)
+        # the C call and its buffers (iterations, residual, evaluations, largest joint |ω|²)
         self._call = warm._fn if warm is not None else None
         self._args = warm._args if warm is not None else ()
         self._info = warm.info if warm is not None else np.zeros(5)
