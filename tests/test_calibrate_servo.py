@@ -215,3 +215,24 @@ def test_the_30_module_robot_recovers_its_truth():
     for name, t in truth_values(cal.names).items():
         assert abs(cal.values[name] - t) <= 3 * cal.std_errors[name], name
     assert SERVO_PRETENSION > 0
+
+
+def test_priors_in_the_set_file(small, tmp_path):
+    from modten_design.calibration import load_measurements
+    nominal, _, train, _ = small
+    text = measurements_to_toml(train.subset(range(40)))
+    head, rest = text.split("\n[[pose]]", 1)
+    rest = "[[pose]]" + rest
+    path = tmp_path / "m.toml"
+    path.write_text(head + "\n[priors]\ntendon_zero_T1 = [0.6, 0.05]   # mm\n" + rest)
+    ms = load_measurements(path, nominal)
+    assert ms.priors == {"tendon_zero_T1": (0.6, 0.05)}
+    cal = calibrate(nominal, ms, FIT_SMALL, cv=False, max_nfev=4)
+    assert cal.parameters[3].prior == pytest.approx((0.6 * MM, 0.05 * MM))
+    assert not any("T1" in g.name for g in cal.gauges)
+    path.write_text(head + "\n[priors]\ntendon_zero_T1 = [0.6, 0.0]\n" + rest)
+    with pytest.raises(ParameterError, match=r"tendon_zero_T1 in \[priors\].*sd > 0"):
+        load_measurements(path)
+    path.write_text(head + "\n[priors]\ntendon_zeroo_T1 = [0.6, 1.0]\n" + rest)
+    with pytest.raises(ParameterError, match="unknown parameter 'tendon_zeroo_T1'"):
+        calibrate(nominal, load_measurements(path), FIT_SMALL, cv=False)

@@ -363,6 +363,13 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     if validate is not None:
         val = validate if isinstance(validate, MeasurementSet) else load_measurements(validate)
         val = check_measurements(val, robot)
+    if ms.priors:       # the set's [priors], in shown units; the argument's win
+        from .params import FIT_GROUPS, check_fit_names, group_of
+        check_fit_names(list(ms.priors), f"{ms.source}: [priors]")
+        given = dict(priors or {})
+        priors = {name: (m * FIT_GROUPS[group_of(name)][1], sd * FIT_GROUPS[group_of(name)][1])
+                  for name, (m, sd) in ms.priors.items()}
+        priors.update(given)
     secs = None if sections is None else [[int(i) - 1 for i in s] for s in sections]
     pulled = sorted({nm for p in ms.poses if p.pull_zero == "motor" for nm in p.pulls})
     params = expand_fit(robot, fit, sections=secs, pulled=pulled, start=start, bounds=bounds,

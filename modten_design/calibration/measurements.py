@@ -55,13 +55,13 @@ __all__ = ["JointAngleData", "Marker", "Pose", "MeasurementSet", "load_measureme
 PULL_ZEROS = ("taut", "motor")
 
 _TOP = {"name", "description", "robot", "angle_sd_deg", "marker_sd_mm", "pull_zero",
-        "gravity_m_s2", "sliding", "pose", "generated_by"}
+        "gravity_m_s2", "sliding", "pose", "generated_by", "priors"}
 _POSE = {"name", "tensions_n", "pulls_mm", "pull_zero", "gravity_m_s2", "tip_force_n",
          "sliding", "theta_deg", "lambda_deg", "joints", "angle_sd_deg", "angles_csv",
          "csv_pose", "marker", "marker_sd_mm"}
 _MARKER = {"name", "module", "offset_mm", "position_mm", "sd_mm"}
 #: The shape of every container key, checked before any value; a new key adds its line here.
-_TOP_SHAPES = {"pose": "array of tables", "gravity_m_s2": "list"}
+_TOP_SHAPES = {"pose": "array of tables", "gravity_m_s2": "list", "priors": "table"}
 _POSE_SHAPES = {"tensions_n": "table", "pulls_mm": "table", "gravity_m_s2": "list",
                 "tip_force_n": "list", "theta_deg": "list", "lambda_deg": "list",
                 "joints": "list", "marker": "array of tables"}
@@ -163,12 +163,14 @@ class Pose:
 
 @dataclass(frozen=True)
 class MeasurementSet:
-    """Measured poses of one robot (``source``: the file, for messages)."""
+    """Measured poses of one robot (``source``: the file, for messages); ``priors``: the
+    set's ``[priors]``, fit name -> (mean, sd) in the parameter's shown unit."""
 
     name: str
     poses: tuple
     source: str = "<dict>"
     description: str = ""
+    priors: dict = field(default_factory=dict)
 
     @property
     def n_poses(self) -> int:
@@ -177,7 +179,7 @@ class MeasurementSet:
     def subset(self, keep) -> "MeasurementSet":
         """The set with only the poses at indices ``keep``."""
         return MeasurementSet(self.name, tuple(self.poses[i] for i in keep), self.source,
-                              self.description)
+                              self.description, self.priors)
 
     def __repr__(self) -> str:
         na = sum(1 for p in self.poses if p.angles is not None)
@@ -397,7 +399,15 @@ def measurements_from_dict(d: dict, source: str = "<dict>", base_dir=None,
                                  "lambda_deg, angles_csv, or [[pose.marker]] tables")
         poses.append(Pose(pname, tensions, pulls, zero, g, tip, slide, angles, markers, where))
     desc = d.get("description", "")
-    ms = MeasurementSet(name, tuple(poses), str(source), str(desc))
+    priors = {}
+    for key, v in d.get("priors", {}).items():
+        where = "[priors]"
+        vals = numbers(v, key, where, source, 2)
+        if not vals[1] > 0:
+            raise ParameterError(f"{source}: {key} in {where} must be [mean, sd] with sd > 0 "
+                                 f"(the parameter's shown unit), got {v!r}")
+        priors[str(key)] = (vals[0], vals[1])
+    ms = MeasurementSet(name, tuple(poses), str(source), str(desc), priors)
     return ms if robot is None else check_measurements(ms, robot)
 
 
@@ -454,4 +464,4 @@ def check_measurements(ms: MeasurementSet, robot) -> MeasurementSet:
                                                           m.name))
         poses.append(Pose(pose.name, pose.tensions, pose.pulls, pose.pull_zero, pose.gravity,
                           pose.tip_force, pose.sliding, a, tuple(markers), pose.where))
-    return MeasurementSet(ms.name, tuple(poses), ms.source, ms.description)
+    return MeasurementSet(ms.name, tuple(poses), ms.source, ms.description, ms.priors)
