@@ -236,3 +236,28 @@ def test_priors_in_the_set_file(small, tmp_path):
     path.write_text(head + "\n[priors]\ntendon_zeroo_T1 = [0.6, 1.0]\n" + rest)
     with pytest.raises(ParameterError, match="unknown parameter 'tendon_zeroo_T1'"):
         calibrate(nominal, load_measurements(path), FIT_SMALL, cv=False)
+
+
+def test_an_interrupted_calibration_writes_nothing(small, tmp_path, monkeypatch, capsys):
+    """Ctrl-C in the middle of the fit (here: at the optimiser's third evaluation) ends the
+    command with 130 and no calibrated file, CSV or plot."""
+    from modten_design.calibration import engine
+    nominal, _, train, val = small
+    r = save_robot(nominal, tmp_path / "robot.toml")
+    m = tmp_path / "train.toml"
+    m.write_text(measurements_to_toml(train.subset(range(12))))
+    calls = {"n": 0}
+    real = engine.BatchProblem.evaluate
+
+    def interrupted(self, theta, **kw):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(self, theta, **kw)
+    monkeypatch.setattr(engine.BatchProblem, "evaluate", interrupted)
+    out, csv = tmp_path / "cal.toml", tmp_path / "fit.csv"
+    assert main(["calibrate", str(r), str(m), "--fit", FIT_SMALL, "--no-cv", "-o", str(out),
+                 "--csv", str(csv)]) == 130
+    assert "interrupted; nothing written" in capsys.readouterr().err
+    assert not out.exists() and not csv.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.toml", "train.toml"]

@@ -836,7 +836,21 @@ for id, extra, files, names in [
         ("output-plot-same", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "-o", "c.png",
                               "--plot", "c.png"], {}, "same file|twice|c.png"),
         ("sections-bogus", ["r.toml", "meas.toml", "--fit", "section_scale", "--sections",
-                            "x-y"], {}, "--sections")]:
+                            "x-y"], {}, "--sections"),
+        ("prior-syntax", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--prior",
+                          "stiffness_scale=1"], {}, "--prior"),
+        ("prior-sd", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--prior",
+                      "stiffness_scale=1,0"], {}, "--prior|sd"),
+        ("cv-one", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--cv", "1"], {},
+         "--cv"),
+        ("cv-and-no-cv", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--cv", "3",
+                          "--no-cv"], {}, "--cv|--no-cv"),
+        ("validate-missing", ["r.toml", "meas.toml", "--fit", "stiffness_scale",
+                              "--validate", "nothere.toml"], {}, "nothere"),
+        ("csv-folder", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--csv", "adir"],
+         {}, "adir"),
+        ("loss-bogus", ["r.toml", "meas.toml", "--fit", "stiffness_scale", "--loss", "l1"],
+         {}, "--loss")]:
     case(f"calibrate-{id}", ["calibrate", *extra], {**CAL, **files}, names)
 for id, argv, names in [
         ("measurements-missing", ["predict", "r.toml", "nothere.toml"], "nothere"),

@@ -133,6 +133,11 @@ def run(args):
         check_writable(args.plot, args.force, "--plot")
     if args.csv:
         check_writable(args.csv, args.force, "--csv")
+    if args.validate:
+        from pathlib import Path
+        if not Path(args.validate).is_file():
+            raise ParameterError(f"--validate: measurement file {args.validate!r} does not "
+                                 "exist")
     if args.cv and args.no_cv:
         raise ParameterError("give --cv K or --no-cv, not both")
     fit = check_fit_names(args.fit, "--fit")
