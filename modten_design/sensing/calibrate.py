@@ -44,6 +44,16 @@ MAX_RESIDUAL = 1.0e-6      #: a fit leaving more field residual (RMS, T) has fai
 NU = len(PARAM_NAMES)
 
 
+def params_from_unit(unit: UnitCalibration) -> np.ndarray:
+    """The parameter vector (:data:`PARAM_NAMES`) of a calibration (inverse of
+    :func:`unit_from_params`; the soft iron's trace goes into the gain)."""
+    S = np.asarray(unit.soft_iron, float)
+    scale = np.trace(S) / 3.0
+    E = S / scale - np.eye(3)
+    return np.concatenate([[np.log(unit.gain * scale)], unit.coil_tilt, unit.mount,
+                           [E[0, 0], E[1, 1], E[0, 1], E[0, 2], E[1, 2]], unit.rest_tilt])
+
+
 def unit_from_params(x) -> UnitCalibration:
     """The calibration of a parameter vector in :data:`PARAM_NAMES`' order."""
     x = np.asarray(x, float)
@@ -96,7 +106,7 @@ class UnitFit:
 
 def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
              label_method: str = "exact", rig_tilt=None, rig_sigma: float = 0.05 * DEG,
-             max_nfev: int = 200) -> UnitFit:
+             start: "UnitFit | None" = None, max_nfev: int = 200) -> UnitFit:
     """Fit one unit pair's calibration from its rig wobble.
 
     Parameters
@@ -112,6 +122,8 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
         The joint (for messages and the result).
     label_method : {"exact", "published"}
         How the starting angles are read from gravity (the fit moves them).
+    start : UnitFit, optional
+        A previous fit of the same wobble to start from (its angles and parameters).
     rig_tilt : ndarray, shape (2,), optional
         The rig's rest tilt (rotation vector x, y), rad, known to ``rig_sigma``: a rig tilted
         on purpose (a wedge) makes the board's turn about its axis observable, since gravity
@@ -175,6 +187,10 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
         sp[6 * m + i, i] = 1
     sp[n_res - 1, n_x - 1] = 1
     x0 = np.concatenate([centre, q0.ravel(), np.zeros(m + 1)])
+    if start is not None and start.q.shape == (m, 2):
+        x0[:NU] = params_from_unit(start.unit)
+        x0[11:13] = centre[11:13]
+        x0[NU:NU + 2 * m] = start.q.ravel()
     x_scale = np.concatenate([priors, np.full(2 * m, 1 * DEG), np.full(m, SCALE_PRIOR),
                               [DRIFT_PRIOR]])
     sol = least_squares(residuals, x0, jac_sparsity=sp.tocsr(), x_scale=x_scale,

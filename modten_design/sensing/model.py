@@ -185,19 +185,20 @@ def fit_model(spec: SensingSpec, train: Readings, cal: Readings | None = None, *
     # trades it against its coil's tilt), then every unit is fitted again with it held
     nominal = None if rig_tilt is None else np.asarray(rig_tilt, float)
     held_tilt, sigma = nominal, 1.0 * np.pi / 180
+    firsts = {}
     if rig_pass and len(jobs) >= 3:
-        first = []
-        for rd, j, rows, _ in jobs:
+        for k, (rd, j, rows, _) in enumerate(jobs):
             r = rd.where(rows)
-            first.append(fit_unit(spec, r.field, r.accel, r.t, joint=j,
-                                  label_method=label_method, rig_tilt=nominal,
-                                  rig_sigma=sigma).unit.rest_tilt)
-        held_tilt, sigma = np.mean(first, axis=0), 0.05 * np.pi / 180
+            firsts[k] = fit_unit(spec, r.field, r.accel, r.t, joint=j,
+                                 label_method=label_method, rig_tilt=nominal,
+                                 rig_sigma=sigma)
+        held_tilt = np.mean([f.unit.rest_tilt for f in firsts.values()], axis=0)
+        sigma = 0.05 * np.pi / 180
     units, fits, held = {}, {}, []
-    for readings, j, fit_rows, hold_rows in jobs:
+    for k, (readings, j, fit_rows, hold_rows) in enumerate(jobs):
         r = readings.where(fit_rows)
         fit = fit_unit(spec, r.field, r.accel, r.t, joint=j, label_method=label_method,
-                       rig_tilt=held_tilt, rig_sigma=sigma)
+                       rig_tilt=held_tilt, rig_sigma=sigma, start=firsts.get(k))
         if not fit.success:
             raise DataError(f"joint {j}: the calibration did not converge ({fit.message})",
                             path=readings.source)
