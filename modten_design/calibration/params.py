@@ -1,30 +1,16 @@
-"""The model parameters a calibration can fit, and their map onto the physics model.
+"""The model parameters a calibration can fit: names, groups, starts, bounds, priors.
 
 Every parameter is a scalar (SI inside) with bounds and an optional Gaussian prior.  A fit
 name may stand for a group (``section_scale`` → one scale per section, ``tendon_zero`` → one
-offset per pulled tendon) or one member (``section_scale_2``, ``tendon_zero_T1``).
+zero per pulled tendon, ``marker_offset`` → x, y, z per named marker), an alias of groups
+(``base_frame`` = ``base_translation`` + ``base_rotation``) or one member
+(``section_scale_2``, ``tendon_zero_T1``, ``marker_offset_tip_z``).  Starts are the robot
+file's values (its zeros, pretensions, base frame and markers), so a calibrated file can be
+refined by calibrating it again.
 
-``parameter_map`` writes them into the blocks of the physics model's parameter vector with
-:meth:`Model.with_params` as one casadi expression p(θ) of a pose's nominal vector, so the
-equilibrium's derivatives in θ are exact (automatic differentiation, no finite
-differences).  The blocks, and what each parameter does to them:
-
-============================  ===================================================  ========
-fit name                      effect on the model's blocks                         shown in
-============================  ===================================================  ========
-``stiffness_scale``           ``k_bend`` (and ``k_cubic``) × s: the material's E   —
-``section_scale``             the same, one factor per section                     —
-``joint_scale``               the same, one factor per joint                       —
-``neck``                      ``k_bend`` = k(d) of the stiffness law, per joint    mm
-``tendon_radius``             ``tendon_radius`` per tendon                         mm
-``tendon_angle``              ``tendon_angle`` + offset per tendon                 deg
-``friction``                  ``friction`` = ±μ (capstan, the pose's sliding)      —
-``tendon_zero``               ``pull`` − offset, poses with ``pull_zero="motor"``  mm
-``tendon_compliance``         ``tendon_compliance`` 1/k_axial per tendon           mm/N
-``mass_scale``                ``mass`` × s                                         —
-``base_rotation``             ``gravity`` = Rᵀ g (R = Rz Ry Rx, three angles);     deg
-                              markers are seen through R
-============================  ===================================================  ========
+What each group does to the model is written once in :mod:`.pmap` (the parameter map and the
+robot at θ); the shown units (``FIT_GROUPS``): scales and μ unit-free, necks, radii, zeros,
+translations and marker offsets mm, angles deg, compliance mm/N, pretension N.
 """
 from __future__ import annotations
 
