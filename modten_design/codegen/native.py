@@ -259,7 +259,8 @@ CASADI_SYMBOL_EXPORT int MTD_SOLVE(casadi_real* z, const casadi_real* p,
 /* The hot path: a solve that keeps its factor for the next (fac = {A (NZ*NZ), d (NZ),
    the start z (NZ), flag}: flag 1 when A, d hold a positive definite factor).  From a kept
    factor the solve starts with chord steps (residual evaluations only); a step that does
-   not cut ||F|| by 4 hands over to the damped Newton with a fresh factor.  opt[3]: how far
+   not cut ||F|| by 4 hands over to the damped Newton with a fresh factor; one that took
+   more than two chord steps is dropped after the solve.  opt[3]: how far
    below tol the chord steps go (as MTD_SOLVE: 1e-3); opt[4]: the block size of info[4].
    A solve that does not converge
    leaves z as it was given (the caller's previous equilibrium). */
@@ -267,10 +268,13 @@ CASADI_SYMBOL_EXPORT int MTD_WARM(casadi_real* z, const casadi_real* p,
                                   const casadi_real* opt, casadi_real* info,
                                   casadi_int* iw, casadi_real* w, casadi_real* fac) {
   casadi_real* z0 = fac + MTD_NZ * MTD_NZ + MTD_NZ;
-  int kept = z0[MTD_NZ] != 0, status; casadi_int i;
+  int kept = z0[MTD_NZ] != 0, was_kept = kept, status; casadi_int i;
   for (i = 0; i < MTD_NZ; ++i) z0[i] = z[i];
   status = mtd_newton(z, p, opt, info, iw, w, fac, fac + MTD_NZ * MTD_NZ, &kept,
                       opt[3] * opt[3], opt[3], (casadi_int) opt[4]);
+  /* an old factor that needed more than two chord steps has gone stale: the next solve
+     starts with a fresh one (one full evaluation, then fast chord steps again) */
+  if (was_kept && kept && info[2] == 0 && info[0] > 2) kept = 0;
   z0[MTD_NZ] = kept;
   if (status) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
   return status;
