@@ -393,9 +393,6 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     idx = coarse_indices(ms.n_poses)
     first = problem(ms.subset(idx)) if idx is not None else full
     r0, J0, e0, a0 = first.evaluate(theta0)
-    if idx is not None:
-        _, _, e0, a0 = full.evaluate(theta0, jac=False)
-    before = rmse_of(ms, e0, a0)
     # generic pins only where the data could determine every parameter: with fewer
     # measured values than parameters the report says so instead
     gs = tuple(find_gauges(J0, params, robot, theta0, limit=CONDITION_LIMIT,
@@ -437,6 +434,9 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
             nfev += int(res3.nfev)
             r, J, errs, angs = full.evaluate(theta)
     after = rmse_of(ms, errs, angs)
+    if idx is not None:     # every pose at the start values, from the fit's states moved
+        _, _, e0, a0 = full.evaluate(theta0, jac=False)     # along their tangents
+    before = rmse_of(ms, e0, a0)
     n_data = len(r)
     dof = n_data - k
     chi2_red = float(r @ r / dof) if dof > 0 else float("nan")

@@ -9,7 +9,7 @@ statics' own batch solver: independent of the calibration's engine) plus Gaussia
 noise.  For tests, the benchmark (``benchmarks/bench_calibrate.py``) and a user's dry run::
 
     python -m modten_design.calibration.servo OUT_FOLDER      # robot.toml, truth.toml,
-                                                               # train.toml, val.toml
+                                            # robot_frames.toml, train.toml, val.toml
 
 What is hidden (:data:`SERVO_TRUTH`): section stiffness scales, the nine tendon zeros (with
 zero mean per section: a common shift of a section's zeros is its pretension, the gauge the
@@ -131,7 +131,8 @@ def servo_measurements(truth, n_poses, *, seed=0, marker_sd=0.5 * MM, name="serv
 
 
 def write_servo_sets(folder, *, n_train=1600, n_val=400, seed=0, force=False) -> dict:
-    """Write robot.toml (nominal), truth.toml, train.toml and val.toml into ``folder``;
+    """Write robot.toml (nominal), truth.toml, robot_frames.toml (nominal with the truth's
+    base frame and marker: the frames measured), train.toml and val.toml into ``folder``;
     returns their paths."""
     from ..files import atomic_write
     from ..robot import robot_toml
@@ -147,6 +148,13 @@ def write_servo_sets(folder, *, n_train=1600, n_val=400, seed=0, force=False) ->
         servo_robot()), force=force)
     out["truth"] = atomic_write(folder / "truth.toml", f"# {note}\n" + robot_toml(truth),
                                 force=force)
+    # the nominal robot with its frames measured (the truth's base frame and marker): for
+    # fits of the robot's own parameters alone (--fit section_scale,tendon_zero)
+    framed = servo_robot().with_(base_translation=truth.base_translation,
+                                 base_rotation=truth.base_rotation, markers=truth.markers,
+                                 gravity=truth.gravity)
+    out["robot_frames"] = atomic_write(folder / "robot_frames.toml", f"# {note}; frames "
+                                       "known\n" + robot_toml(framed), force=force)
     for key, n, s in (("train", n_train, seed), ("val", n_val, seed + 1000)):
         ms = servo_measurements(truth, n, seed=s, name=key)
         out[key] = atomic_write(folder / f"{key}.toml", measurements_to_toml(
