@@ -65,6 +65,8 @@ __all__ = ["design_necks"]
 _DEFAULTS = DesignOptions()
 #: Forward-solved prints of the robust stage's sampled check when monte_carlo is 0.
 ROBUST_CHECK_SAMPLES = 64
+#: Earlier steps of the robust search checked when its result fails the sampled check.
+ROBUST_FALLBACKS = 1
 
 
 def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_types=None,
@@ -392,13 +394,20 @@ def _robust_stage(problem, cand, G):
     """The sampled robust stage (:mod:`.robust_yield`) from the nominal candidate."""
     o = problem.options
     problem.say(f"robust stage ({o.robust}): pattern search on the first-order model")
-    dg, T, info = robust_search(problem, G, cand.necks_g, _flat(cand.free),
+    dg, T, info, path = robust_search(problem, G, cand.necks_g, _flat(cand.free),
                                 _sensitivity_model(problem), kind=o.robust,
                                 q=o.robust_quantile, catalog=o.catalog,
                                 max_types=o.max_types, seed=o.seed, say=problem.say,
                                 retune=o.robust_retune,
                                 tried=problem.notes.get("catalog_tried", ()))
     free = _split(problem, T, cand.free.pulls_mm)
+
+    def make(dgc, Tc):
+        fr = _split(problem, Tc, cand.free.pulls_mm)
+        return Candidate(G, dgc, fr, problem.evaluate(G, dgc, fr))
+
+    # fallbacks for the sampled check: the last earlier steps, the latest first
+    info["fallbacks"] = [make(d, t) for d, t in path[::-1][:ROBUST_FALLBACKS]]
     return Candidate(G, dg, free, problem.evaluate(G, dg, free)), info
 
 def _yield(problem, cand, samples):
@@ -442,8 +451,10 @@ def _robust_words(o, keep, mn, mr, p95_ok, samples, info, same=False) -> str:
         search = ("no search: the first-order model predicts no error from the print "
                   "tolerance (it holds touching contacts; a print that loses one is only "
                   "seen by the forward-solved prints)")
+    n = info.get("checked_designs", 1)
     s = (f"robust stage ({o.robust}): {search}; sampled check on "
-         f"{samples} common prints: {what} {mn:.4g} nominal, {mr:.4g} robust")
+         f"{samples} common prints{f' ({n} designs of the search)' if n > 1 else ''}: "
+         f"{what} {mn:.4g} nominal, {mr:.4g} robust")
     if keep and same:
         return s + ": no better necks found (the free tensions re-chosen)"
     if keep:
@@ -464,8 +475,19 @@ def _finish(problem, cand, t_start, *, method, init, choice, comparison, continu
     yrep = None
     if robust_cand is not None and robust_cand.converged:
         check_n = samples or ROBUST_CHECK_SAMPLES
+        fallbacks = robust_info.pop("fallbacks", [])
         rep_n, rep_r = _yield(problem, cand, check_n), _yield(problem, robust_cand, check_n)
         keep, mn, mr, p95_ok = _accept(rep_n, rep_r, o)
+        tried = 1
+        while not keep and fallbacks:
+            # an earlier, smaller step of the search, checked on the same prints
+            robust_cand = fallbacks.pop(0)
+            if not robust_cand.converged:
+                continue
+            rep_r = _yield(problem, robust_cand, check_n)
+            keep, mn, mr, p95_ok = _accept(rep_n, rep_r, o)
+            tried += 1
+        robust_info["checked_designs"] = tried
         same = np.allclose(robust_cand.necks, cand.necks, rtol=0, atol=1e-9)
         stages.append(_robust_words(o, keep, mn, mr, p95_ok, check_n, robust_info, same))
         robust_info = {**robust_info, "check_samples": check_n, "nominal_measure": mn,

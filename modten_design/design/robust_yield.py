@@ -41,8 +41,10 @@ __all__ = ["RobustMeasure", "robust_search", "ROBUST_SAMPLED", "measure_of_error
 ROBUST_SAMPLED = ("yield", "quantile")
 #: Prints of the first-order model a candidate is measured on.
 MODEL_SAMPLES = 1000
-#: Largest normalised error counted (keep-outs are normalised by 1 µm).
+#: Largest normalised error counted.
 CAP = 1e3
+#: A candidate's first-order 95th percentile must stay below this share of the nominal's.
+P95_MARGIN = 0.95
 
 
 def measure_of_errors(errors, spans, kind, q) -> float:
@@ -181,15 +183,18 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
                   max_types=None, seed=0, samples=MODEL_SAMPLES, max_evals=150, say=None,
                   retune=False, tried=()):
     """The pattern search of the robust stage from the design ``G @ necks_g`` (m) with free
-    tensions ``T`` (N, in the prepared cases' order).  Returns ``(necks_g, T, info)``:
-    ``info`` holds the measures of the start and the result, the evaluations and steps."""
+    tensions ``T`` (N, in the prepared cases' order).  Returns ``(necks_g, T, info,
+    path)``: ``info`` holds the measures of the start and the result, the evaluations and
+    steps; ``path`` the earlier accepted steps (necks per group, tensions), oldest first."""
     say = say or (lambda m: None)
     n = G.shape[0]
     offsets = print_offsets(n, samples, problem.options.print_tolerance, seed + 104729)
     retune = bool(retune and len(T))
     meas0 = RobustMeasure(problem, model, kind, q, offsets, require_met=False, retune=retune)
     v_start, ev0, S0 = meas0.at(G @ necks_g, T)
-    cap = None if S0 is None else p95_of(meas0.model_errors(S0, T), S0.spans)
+    # a candidate's first-order p95 may not grow on any target, with a 5 % margin for what
+    # the first-order model misses (the sampled check refuses any growth)
+    cap = None if S0 is None else P95_MARGIN * p95_of(meas0.model_errors(S0, T), S0.spans)
     meas = RobustMeasure(problem, model, kind, q, offsets, require_met=bool(ev0.success),
                          p95_cap=cap, retune=retune)
     v, ev, T = meas.tune(G @ necks_g, np.asarray(T, float))
@@ -210,6 +215,7 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
         f"{v:.4g} with the tensions re-chosen")
     lo, hi = problem.lo, problem.hi
     steps = 0
+    path = []           # the accepted steps: fallbacks for the sampled check
     flat = v <= 1e-9 if kind == "quantile" else v <= 1e-3 + 1e-9
     if flat:
         say("robust search: the first-order model predicts no error from the print tolerance "
@@ -235,6 +241,7 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
                     if v2 < v - 1e-9:
                         idx, v, ev, T, improved = trial, v2, ev2, T2, True
                         steps += 1
+                        path.append((catalog[idx].copy(), np.array(T, float)))
                         say(f"robust search: {', '.join(f'{x / MM:g}' for x in catalog[idx])}"
                             f" mm, measure {v:.4g}")
         dg = catalog[idx]
@@ -254,6 +261,7 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
                     if v2 < v - 1e-9:
                         dg, v, ev, T, moved = trial, v2, ev2, T2, True
                         steps += 1
+                        path.append((dg.copy(), np.array(T, float)))
             if not moved:
                 step *= 0.5
         say(f"robust search: necks {', '.join(f'{x / MM:.2f}' for x in dg)} mm, measure "
@@ -263,4 +271,4 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
             "model_samples": int(samples), "start_measure": float(v_start),
             "measure_found": float(v), "evaluations": int(meas.evals + meas0.evals),
             "steps": int(steps), "flat": bool(flat)}
-    return dg, T, info
+    return dg, T, info, path[:-1]
