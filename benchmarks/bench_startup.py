@@ -98,6 +98,10 @@ def main(argv=None):
     H.goal(goals, "modten --help", by["modten --help"]["s"], 0.15, unit="s")
     H.goal(goals, "modten shape, warm compiled cache",
            by["modten shape ... --tension T1=1, warm cache"]["s"], 0.5, unit="s")
+    # CPU: what the call costs when it need not wait for a core (a shared machine)
+    H.goal(goals, "modten --help, CPU", by["modten --help"]["cpu_s"], 0.15, unit="s")
+    H.goal(goals, "modten shape, warm compiled cache, CPU",
+           by["modten shape ... --tension T1=1, warm cache"]["cpu_s"], 0.5, unit="s")
     H.print_goals(goals)
     H.write("startup", {"rows": rows, "outputs_agree": same, "goals": goals}, args.output)
 
