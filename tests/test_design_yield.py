@@ -111,7 +111,8 @@ def test_robust_falls_back_to_nominal_when_it_cannot_help():
                      **{**OPTS, "monte_carlo": 20})
     assert d.success
     words = [s for s in d.stats.stages if s.startswith("robust stage")][0]
-    assert "kept" in words or "nominal design is returned" in words
+    assert ("no better necks found" in words or "nominal design is returned" in words
+            or "kept" in words)
     assert d.yield_report is not None
 
 

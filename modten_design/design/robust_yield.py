@@ -43,8 +43,6 @@ ROBUST_SAMPLED = ("yield", "quantile")
 MODEL_SAMPLES = 1000
 #: Largest normalised error counted.
 CAP = 1e3
-#: A candidate's first-order 95th percentile must stay below this share of the nominal's.
-P95_MARGIN = 0.95
 
 
 def measure_of_errors(errors, spans, kind, q) -> float:
@@ -192,9 +190,8 @@ def robust_search(problem, G, necks_g, T, model, *, kind, q=0.9, catalog=None,
     retune = bool(retune and len(T))
     meas0 = RobustMeasure(problem, model, kind, q, offsets, require_met=False, retune=retune)
     v_start, ev0, S0 = meas0.at(G @ necks_g, T)
-    # a candidate's first-order p95 may not grow on any target, with a 5 % margin for what
-    # the first-order model misses (the sampled check refuses any growth)
-    cap = None if S0 is None else P95_MARGIN * p95_of(meas0.model_errors(S0, T), S0.spans)
+    # a candidate's first-order p95 may not grow on any target (the sampled check's rule)
+    cap = None if S0 is None else p95_of(meas0.model_errors(S0, T), S0.spans)
     meas = RobustMeasure(problem, model, kind, q, offsets, require_met=bool(ev0.success),
                          p95_cap=cap, retune=retune)
     v, ev, T = meas.tune(G @ necks_g, np.asarray(T, float))
