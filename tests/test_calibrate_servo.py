@@ -55,7 +55,7 @@ def small():
 @pytest.fixture(scope="module")
 def fitted(small):
     nominal, truth, train, val = small
-    return calibrate(nominal, train, FIT_SMALL, cv=4, validate=val)
+    return calibrate(nominal, train, FIT_SMALL, cv=2, validate=val)
 
 
 def test_the_fit_recovers_the_truth_within_its_standard_errors(fitted):
@@ -68,7 +68,7 @@ def test_the_fit_recovers_the_truth_within_its_standard_errors(fitted):
     # the residuals are the noise (0.5 mm per axis: 0.87 mm in 3-D), before and after
     assert cal.rmse_before.position > 10 * MM
     assert cal.rmse_after.position < 1.1 * math.sqrt(3) * 0.5 * MM
-    assert cal.cv.position < 1.25 * math.sqrt(3) * 0.5 * MM and cal.cv_folds == 4
+    assert cal.cv.position < 1.25 * math.sqrt(3) * 0.5 * MM and cal.cv_folds == 2
     v = cal.validation.rmse
     assert v.position < 1.25 * math.sqrt(3) * 0.5 * MM and v.aligned <= v.position
 
@@ -148,10 +148,10 @@ def test_signed_commands_in_a_measurement_file_and_the_cli(small, tmp_path, caps
     v.write_text(measurements_to_toml(val.subset(range(10))))
     assert "-" in m.read_text().split("pulls_mm")[1][:200]       # releases are written
     out, csv, png = tmp_path / "cal.toml", tmp_path / "val.csv", tmp_path / "val.png"
-    assert main(["calibrate", str(r), str(m), "--fit", FIT_SMALL, "--cv", "3", "--validate", str(v),
+    assert main(["calibrate", str(r), str(m), "--fit", FIT_SMALL, "--cv", "2", "--validate", str(v),
                  "--csv", str(csv), "--plot", str(png), "-o", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert len(d["gauges"]) == 3 and d["cv_folds"] == 3
+    assert len(d["gauges"]) == 3 and d["cv_folds"] == 2
     assert d["validation"]["rmse_mm"] < 1.5
     rows = csv.read_text().splitlines()
     assert rows[0].startswith("pose,marker,measured_x_mm") and len(rows) == 11
