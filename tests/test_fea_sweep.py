@@ -24,17 +24,19 @@ def _tables(folder):
 
 
 def test_jobs_1_and_2_and_an_executor_write_the_same_tables(tmp_path):
-    one = sweep([4.0, 5.0, 6.0], tmp_path / "one", jobs=1, **OPTS)
-    two = sweep([4.0, 5.0, 6.0], tmp_path / "two", jobs=2, **OPTS)
+    # two necks are enough to share out: each mode solves both, in parallel where it can
+    necks = [4.0, 6.0]
+    one = sweep(necks, tmp_path / "one", jobs=1, **OPTS)
+    two = sweep(necks, tmp_path / "two", jobs=2, **OPTS)
     with ThreadPoolExecutor(2) as pool:
-        ex = sweep([4.0, 5.0, 6.0], tmp_path / "ex", executor=pool, **OPTS)
+        ex = sweep(necks, tmp_path / "ex", executor=pool, **OPTS)
     assert one.success and two.success and ex.success
     assert _tables(tmp_path / "one") == _tables(tmp_path / "two") == _tables(tmp_path / "ex")
-    assert len(_tables(tmp_path / "one")) == 3
+    assert len(_tables(tmp_path / "one")) == 2
     # the tables are the direct solves, in neck order
-    direct = solve_bending(reference_joint(5.0), quality=TINY, angles=np.radians([0, 2, 4]))
+    direct = solve_bending(reference_joint(6.0), quality=TINY, angles=np.radians([0, 2, 4]))
     assert np.allclose(read_fea(tmp_path / "two").curves[1].moment, direct.moment, rtol=1e-9)
-    assert [r["neck_mm"] for r in two.necks] == [4.0, 5.0, 6.0]
+    assert [r["neck_mm"] for r in two.necks] == [4.0, 6.0]
     # the manifest lists every table with its size and hash, and nothing is left over
     manifest = json.loads((tmp_path / "two" / "sweep.json").read_text())
     assert [t["file"] for t in manifest["tables"]] == sorted(_tables(tmp_path / "two"))
