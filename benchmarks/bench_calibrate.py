@@ -19,7 +19,11 @@ residual-and-Jacobian evaluation by per-pose solve_shape and per-pose sensitivit
 CalibrationProblem, measured on 160 poses and scaled to 1,600: the fit needs 20-40 such
 evaluations).  Writes benchmarks/results/calibrate_servo.json.
 
-Run: python benchmarks/bench_calibrate.py [--servo | --servo-only]
+Third part (``--families``): the parameter families a user tries next (tendon compliance,
+radius, angle, friction, per-joint stiffness, Huber's loss against mocap glitches) on top of
+the core fit, 400 servo poses each; writes benchmarks/results/calibrate_families.json.
+
+Run: python benchmarks/bench_calibrate.py [--servo | --servo-only | --families]
 Goals: the 10-module calibration (without cross-validation) <= 5 s on 2 cores; the
 1,600-pose fit <= 60 s on 2 cores (moonshot 15 s).
 """
@@ -208,9 +212,60 @@ def servo():
     print(f"wrote {path}")
 
 
+def families():
+    """The families a user tries next, each on top of the core fit (400 training, 200
+    held-out servo poses): time, fit and held-out RMSE, identifiability.  The synthetic
+    truth has none of these errors, so the figures show cost and that the tool keeps the
+    fit identifiable (or says why not), not an accuracy gain."""
+    import sys
+
+    from modten_design.calibration import predict, servo_measurements, servo_robot
+    from modten_design.units import MM
+
+    nominal, truth = servo_robot(), servo_robot(truth=True)
+    train = servo_measurements(truth, 400, seed=0, name="train")
+    val = servo_measurements(truth, 200, seed=1000, name="val")
+    glitchy = servo_measurements(truth, 400, seed=0, name="train", outlier_fraction=0.05)
+    core = "section_scale,tendon_zero,base_frame,marker_offset"
+    out = {}
+    print(f"{'families (400 poses)':<40} {'wall s':>7} {'evals':>6} {'fit mm':>7} "
+          f"{'val mm':>7}  identifiable")
+    for label, fit, ms, loss in (
+            ("core", core, train, "linear"),
+            ("+ tendon_compliance", core + ",tendon_compliance", train, "linear"),
+            ("+ tendon_radius", core + ",tendon_radius", train, "linear"),
+            ("+ tendon_angle", core + ",tendon_angle", train, "linear"),
+            ("+ friction", core + ",friction", train, "linear"),
+            ("joint_scale instead of section_scale",
+             core.replace("section_scale", "joint_scale"), train, "linear"),
+            ("core, 5 % mocap glitches, squares", core, glitchy, "linear"),
+            ("core, 5 % mocap glitches, Huber", core, glitchy, "huber")):
+        t0 = time.perf_counter()
+        try:
+            cal = calibrate(nominal, ms, fit, cv=False, loss=loss,
+                            progress=sys.stderr.isatty())
+        except Exception as exc:        # noqa: BLE001  a benchmark row says what happened
+            print(f"{label:<40} failed: {exc}")
+            out[label] = {"error": str(exc)}
+            continue
+        dt = time.perf_counter() - t0
+        v = predict(cal.robot, val).rmse
+        print(f"{label:<40} {dt:>7.1f} {cal.nfev:>6} {cal.rmse_after.position / MM:>7.2f} "
+              f"{v.position / MM:>7.2f}  {cal.identifiable}")
+        out[label] = {"fit": fit, "loss": loss, "time_s": dt, "nfev": cal.nfev,
+                      "fit_rmse_mm": cal.rmse_after.position / MM,
+                      "val_rmse_mm": v.position / MM, "identifiable": cal.identifiable,
+                      "section_scale": [cal.values.get(f"section_scale_{s}") for s in (1, 2, 3)]}
+    path = Path(__file__).parent / "results" / "calibrate_families.json"
+    path.write_text(json.dumps(out, indent=2, default=float) + "\n")
+    print(f"wrote {path}")
+
+
 if __name__ == "__main__":
     import sys
-    if "--servo-only" not in sys.argv:
+    if "--servo-only" not in sys.argv and "--families" not in sys.argv:
         main()
     if "--servo" in sys.argv or "--servo-only" in sys.argv:
         servo()
+    if "--families" in sys.argv:
+        families()
