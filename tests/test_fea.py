@@ -249,7 +249,8 @@ def test_cli_bad_geometry_is_one_line_error(tmp_path, capsys):
                        "-o", str(tmp_path / "x")])
     assert status == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "neck_diameter" in err[0]
+    # the library's neck_diameter named as the option typed
+    assert len(err) == 1 and "--necks (13 mm)" in err[0]
     assert not (tmp_path / "x").exists()
 
 
