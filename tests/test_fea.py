@@ -116,10 +116,11 @@ def test_moment_is_the_derivative_of_the_stored_energy():
 
 def test_pivot_and_moment_bc_agree_at_small_angle_and_differ_at_large():
     # a body symmetric about z = L/2 under a pure moment turns its face about the centre,
-    # so both BCs share the linear limit; at 30° the pivot's fixed face position adds force
+    # so both BCs share the linear limit; at 20° the pivot's fixed face position adds force
+    # (18 % more moment on this mesh; 37 % at 30°, a third more time)
     joint = reference_joint(5.0)
     m = hex_mesh(joint, TINY)
-    angles = np.radians([0, 0.1, 30])
+    angles = np.radians([0, 0.1, 20])
     piv = solve_bending(joint, TPU_95A, bc="pivot", mesh=m, angles=angles)
     mom = solve_bending(joint, TPU_95A, bc="moment", mesh=m, angles=angles)
     assert piv.moment[1] == pytest.approx(mom.moment[1], rel=1e-3)
