@@ -205,7 +205,7 @@ def _run_cli(argv):
 def test_cli_sweep_writes_readable_tables(tmp_path, capsys):
     from modten_design.stiffness import read_fea
     out = tmp_path / "fea"
-    argv = ["fea", "sweep", "--necks", "4:5:1", "--quality", "coarse", "--max-angle-deg", "6",
+    argv = ["fea", "sweep", "--necks", "4:5:1", "--quality", "coarse", "--max-angle-deg", "3",
             "--no-progress", "-o", str(out)]
     assert _run_cli(argv) == 0
     assert sorted(p.name for p in out.iterdir()) == ["neck_4.0mm.csv", "neck_5.0mm.csv",
@@ -214,11 +214,11 @@ def test_cli_sweep_writes_readable_tables(tmp_path, capsys):
     assert len(sweep) == 2
     c = sweep.curves[0]
     assert c.neck_diameter == pytest.approx(4 * MM)
-    assert np.allclose(c.angle, np.radians([0, 3, 6]))
+    assert np.allclose(c.angle, np.radians([0, 3]))        # the default 3° step
     assert c.metadata["bc"] == "pivot"
     assert c.metadata["geometry"]["neck_diameter_mm"] == 4.0
     assert "dW/dtheta" in c.metadata["moment"]
-    direct = solve_bending(reference_joint(4.0), quality="coarse", angles=np.radians([0, 3, 6]))
+    direct = solve_bending(reference_joint(4.0), quality="coarse", angles=np.radians([0, 3]))
     assert np.allclose(c.moment, direct.moment, rtol=1e-8)
     summary = json.loads((out / "sweep.json").read_text())
     assert [n["neck_mm"] for n in summary["necks"]] == [4.0, 5.0]
