@@ -48,26 +48,31 @@ def plot_prediction(pred, *, title=None):
     return fig
 
 
-def plot_calibration(cal):
+def plot_calibration(cal, *, max_poses: int = 12, columns: int = 4):
     """The fit's own predictions (:attr:`Calibration.fitted`), measured vs predicted; a set
-    of joint angles alone: the per-pose angle RMSE before and after the fit."""
+    of joint angles alone: per pose (at most ``max_poses``, ``columns`` to a row) the
+    joint-direction RMSE before and after the fit."""
     if cal.fitted.rows:
         return plot_prediction(cal.fitted, title=f"{cal.robot.name} fitted to "
                                f"{cal.measurements.name}")
     import matplotlib.pyplot as plt
 
-    names = list(cal.rmse_after.per_pose)
+    names = list(cal.rmse_after.per_pose)[:max_poses]
     before = np.degrees([cal.rmse_before.per_pose[n][1] for n in names])
     after = np.degrees([cal.rmse_after.per_pose[n][1] for n in names])
-    fig, ax = plt.subplots(figsize=(max(5.0, 0.5 * len(names) + 2.0), 3.8))
-    x = np.arange(len(names))
-    ax.bar(x - 0.2, before, 0.4, color="C3", label="start values")
-    ax.bar(x + 0.2, after, 0.4, color="C0", label="fitted")
-    ax.set_xticks(x, [n[:14] for n in names], rotation=45, ha="right", fontsize=7)
-    ax.set_ylabel("joint-direction RMSE [deg]")
-    ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
-    ax.set_title(f"{cal.robot.name} fitted to {cal.measurements.name}: "
+    nrow = -(-len(names) // columns)
+    fig, axes = plt.subplots(nrow, 1, figsize=(max(5.0, 1.1 * columns + 2.0), 2.8 * nrow),
+                             squeeze=False)
+    for r, ax in enumerate(axes[:, 0]):
+        sl = slice(r * columns, (r + 1) * columns)
+        x = np.arange(len(names[sl]))
+        ax.bar(x - 0.2, before[sl], 0.4, color="C3", label="start values")
+        ax.bar(x + 0.2, after[sl], 0.4, color="C0", label="fitted")
+        ax.set_xticks(x, [n[:16] for n in names[sl]], fontsize=7)
+        ax.set_ylabel("RMSE [deg]")
+        ax.grid(alpha=0.3, axis="y")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{cal.robot.name} fitted to {cal.measurements.name}: joint directions "
                  f"{np.degrees(cal.rmse_before.angle):.2f}° -> "
                  f"{np.degrees(cal.rmse_after.angle):.2f}°", fontsize=10)
     fig.tight_layout()
