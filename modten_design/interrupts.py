@@ -2,7 +2,8 @@
 
 casadi/IPOPT catches Ctrl-C inside a solve: it prints ``KeyboardInterruptException`` and
 returns a status (``User_Requested_Stop``, ``NonIpopt_Exception_Thrown``) as if the solve had
-merely stopped early.  The handlers installed by :func:`handling_signals` record the signal in
+merely stopped early; on Python 3.13 it may instead hand the handler's exception back wrapped
+in a ``SystemError``, which :func:`handling_signals` turns back into the interrupt.  The handlers installed by :func:`handling_signals` record the signal in
 a flag before they raise, so that code which looks at a solver's status afterwards can call
 :func:`raise_if_interrupted` and stop for real.  :class:`Interrupted` is a
 ``KeyboardInterrupt``: ``except Exception`` does not swallow it.
@@ -14,7 +15,7 @@ import signal
 import threading
 
 __all__ = ["Interrupted", "handling_signals", "interrupted", "raise_if_interrupted",
-           "clear", "held_signals", "INTERRUPT_STATUSES"]
+           "clear", "held_signals", "interrupt_cause", "INTERRUPT_STATUSES"]
 
 #: IPOPT return statuses that casadi gives back when a Python interrupt hit a solve.
 INTERRUPT_STATUSES = ("User_Requested_Stop", "NonIpopt_Exception_Thrown")
@@ -88,9 +89,28 @@ def handling_signals():
         signal.signal(s, _handler)
     try:
         yield
+    except SystemError as exc:
+        # casadi on Python >= 3.13 runs the handler inside a solve and hands its exception
+        # back wrapped ("returned a result with an exception set"): it is still an interrupt
+        cause = interrupt_cause(exc)
+        if cause is None:
+            raise
+        raise cause from None
     finally:
         for s, h in old.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+def interrupt_cause(exc: BaseException) -> Interrupted | None:
+    """The :class:`Interrupted` an exception was raised from (its cause or context chain), or
+    None: how an interrupt that a compiled extension wrapped in a ``SystemError`` is found."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Interrupted):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 @contextlib.contextmanager

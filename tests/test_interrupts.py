@@ -220,8 +220,10 @@ def test_a_killed_command_leaves_no_compiler_and_no_temporary_files(tmp_path, si
 
 
 def test_casadi_swallows_ctrl_c_and_the_flag_still_tells():
-    """A real SIGINT inside an IPOPT solve: casadi catches it and returns a status; the flag
-    set by our handler turns that status back into an interrupt."""
+    """A real SIGINT inside an IPOPT solve: casadi catches it and returns a status, and the
+    flag set by our handler turns that status back into an interrupt; or (casadi on Python
+    3.13) it hands the handler's exception back wrapped in a SystemError, which
+    handling_signals unwraps.  Either way: an Interrupted with exit status 130."""
     import threading
 
     import casadi as ca
