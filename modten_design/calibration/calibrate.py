@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConvergenceError, ParameterError
+from ..errors import ParameterError
 from ..units import DEG, MM
 from .measurements import MeasurementSet, check_measurements, load_measurements
 from .params import expand_fit
@@ -352,7 +352,7 @@ def calibrate(robot, measurements, fit, *, sections=None, start=None, bounds=Non
     from .engine import BatchProblem
     from .fit import coarse_indices, fit_batched, seed_from
     from .gauges import find_gauges, prior_rows
-    from .pmap import pose_flags, robot_at  # noqa: F401
+    from .pmap import robot_at
     from .predict import predict, prediction_from, rmse_of
 
     _check_options(max_nfev, method, loss, gauges, cv, progress)

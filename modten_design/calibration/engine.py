@@ -30,7 +30,8 @@ import numpy as np
 
 from ..errors import ConvergenceError
 
-__all__ = ["BatchProblem", "marker_key", "marker_offset", "residual_expressions"]
+__all__ = ["BatchProblem", "marker_key", "marker_offset", "residual_expressions", "pose_data",
+           "pose_signature"]
 
 #: Poses per call of the mapped Functions.
 CHUNK = 64
@@ -115,6 +116,27 @@ def residual_expressions(model, robot, params, q, p, theta, data, markers, joint
     return cat(rows), cat(pres), cat(angs)
 
 
+def pose_data(robot, pose) -> np.ndarray:
+    """The data vector :func:`residual_expressions` reads for one pose (markers: measured
+    position, sd, offset; joints: the measured direction's basis and sd)."""
+    from ..conventions import tilt_rotation
+    out = []
+    for mm in pose.markers:
+        out += [*mm.position, *mm.sd, *marker_offset(robot, mm)]
+    a = pose.angles
+    if a is not None:
+        R = tilt_rotation(a.theta, a.lam)
+        for k in range(len(a.joints)):
+            out += [*R[k, :, 0], *R[k, :, 1], *R[k, :, 2], a.sd]
+    return np.asarray(out, float)
+
+
+def pose_signature(pose):
+    """(markers (module, key), measured joints) of a pose: the shape of its residuals."""
+    return (tuple((mm.module, marker_key(mm)) for mm in pose.markers),
+            tuple(pose.angles.joints) if pose.angles is not None else ())
+
+
 class _Group:
     """Poses sharing one structure: displacement mask, marker set, measured joints."""
 
@@ -191,19 +213,8 @@ class BatchProblem:
         self._built = {}
         self.solves = 0
 
-    # ----------------------------------------------------------------- per-pose data
     def _pose_data(self, pose):
-        from ..conventions import tilt_rotation
-        robot = self.robot0
-        out = []
-        for mm in pose.markers:
-            out += [*mm.position, *mm.sd, *marker_offset(robot, mm)]
-        a = pose.angles
-        if a is not None:
-            R = tilt_rotation(a.theta, a.lam)
-            for k in range(len(a.joints)):
-                out += [*R[k, :, 0], *R[k, :, 1], *R[k, :, 2], a.sd]
-        return np.asarray(out, float)
+        return pose_data(self.robot0, pose)
 
     # ----------------------------------------------------------------- the Functions
     def _evaluators(self, g):

@@ -60,8 +60,7 @@ def calibration_nlp(problem, poses, theta0) -> EquilibriumNLP:
         return sum(((th[j] - mean) / sd) ** 2 for j, (mean, sd) in priors)
 
     def residuals(ci, q, p, blocks):
-        r = problem.residual_expressions(poses[ci], problem.outputs(q, p),
-                                         theta_of(blocks[BLOCK]))[0]
+        r = problem.residual_expressions(poses[ci], q, p, theta_of(blocks[BLOCK]))[0]
         return r
 
     block = ParameterBlock(BLOCK, lo, hi, np.clip(np.asarray(theta0, float) / typ, lo, hi),

@@ -21,13 +21,11 @@ the shared :class:`~modten_design.inverse.nlp.EquilibriumNLP`.
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError
 from ..inverse.cases import prepare_case
-from .params import base_rotation, parameter_map
+from .params import parameter_map
 
 __all__ = ["CalibrationProblem", "PoseStats"]
 
@@ -60,26 +58,19 @@ _SENS_CACHE: dict = {}
 
 
 def _sens_function(model, mask):
-    """casadi Function (z, p) -> (E, ∂E/∂z, ∂E/∂p, Y, ∂Y/∂q, ∂Y/∂p) for one displacement mask.
-
-    E = [residual with T_d; Σh − pull − ℓ + c T_d]; Y = [dirs (3n), rot (9n), lower (3n)]
-    column-major (the model's ``forward`` outputs)."""
+    """casadi Function (z, p) -> (E, ∂E/∂z, ∂E/∂p) for one displacement mask: E the solver's
+    own equilibrium and tendon rows (the model's KKT system without contact)."""
     import casadi as ca
 
-    nq, m = model.q_size, model.m
+    nq = model.q_size
     idx = [j for j, b in enumerate(mask) if b]
     q = ca.SX.sym("q", nq)
     Td = ca.SX.sym("Td", len(idx))
     p = ca.SX.sym("p", model.p_size)
-    L = model.layout
     z = ca.vertcat(q, Td)
     F, C = model.system(tuple(bool(b) for b in mask), False)["KKT"](z, p)[:2]
     E = ca.vertcat(F, C)          # the solver's own rows (Jacobian outputs pruned)
-    out = model.forward(q, p)
-    Y = ca.vertcat(ca.vec(out[6]), ca.vec(out[1]), ca.vec(out[2]))
-    f = ca.Function("calibration_sens", [z, p],
-                    [E, ca.jacobian(E, z), ca.jacobian(E, p), Y, ca.jacobian(Y, q),
-                     ca.jacobian(Y, p)])
+    f = ca.Function("calibration_sens", [z, p], [E, ca.jacobian(E, z), ca.jacobian(E, p)])
     return _buffered(f)
 
 
@@ -100,7 +91,6 @@ class CalibrationProblem:
     of the solves (a pose pressed against an obstacle would need its contact forces)."""
 
     def __init__(self, robot, measurements, params, *, compiled="auto"):
-        from ..conventions import tilt_rotation
         from ..physics import build_model
 
         self.robot0 = robot.with_(obstacles=())
@@ -125,27 +115,19 @@ class CalibrationProblem:
         self.prep = []
         L = model.layout
         self.layout = L
+        from .pmap import pose_flags
+        Rb0 = self.robot0.base_pose()[0]
         for pose, pc in zip(measurements.poses, self.cases):
             assert pc.model is model and pc.axis is None
-            p_pose = pc.p
-            flags = np.zeros(1 + model.m)
-            flags[0] = 1.0 if pose.sliding == "in" else -1.0
-            for j, nm in enumerate(self.names):
-                flags[1 + j] = 1.0 if (nm in pose.pulls and pose.pull_zero == "motor") else 0.0
-            mask = pc.mask
-            a = pose.angles
-            basis = None
-            if a is not None:
-                R = tilt_rotation(a.theta, a.lam)
-                basis = (R[:, :, 0], R[:, :, 1], R[:, :, 2])
-            self.prep.append(dict(p=p_pose, flags=flags, mask=mask, basis=basis))
-        self.rb_fun = None
-        if "base_rotation" in groups:
-            import casadi as ca
-            w = ca.SX.sym("w", 3)
-            R = base_rotation(w)
-            self.rb_fun = _buffered(ca.Function("rb", [w], [ca.vec(R),
-                                                           ca.jacobian(ca.vec(R), w)]))
+            p_pose = pc.p.copy()
+            # as the parameter map takes them (:func:`.pmap.parameter_map`): gravity in the
+            # measurement frame; a pull from taut carries no zero or pretension
+            p_pose[L["gravity"]] = Rb0 @ p_pose[L["gravity"]]
+            if pose.pull_zero == "taut":
+                p_pose[L["tendon_zero"]] = 0.0
+                p_pose[L["pretension"]] = 0.0
+            flags = pose_flags(self.robot0, pose)
+            self.prep.append(dict(p=p_pose, flags=flags, mask=pc.mask))
         self._robot_key = None
         self.solves = 0
 
@@ -161,24 +143,6 @@ class CalibrationProblem:
             p, dp = self.pmap(np.asarray(theta, float), pr["p"], pr["flags"])
             hit = self._p_cache[key] = (p.ravel(), dp.reshape(self.model.p_size, len(theta)))
         return hit
-
-    def base_rotation(self, theta):
-        """(R (3, 3), ∂vec(R)/∂θ (9, k)) of the fitted base rotation (identity if not fitted)."""
-        k = len(self.params)
-        if self.rb_fun is None:
-            return np.eye(3), np.zeros((9, k))
-        ang, cols = np.zeros(3), [None] * 3
-        for j, par in enumerate(self.params):
-            if par.group == "base_rotation":
-                ang[par.index] = theta[j]
-                cols[par.index] = j
-        Rv, dR = self.rb_fun(ang)
-        Rv, dR = np.asarray(Rv).ravel(), np.asarray(dR)
-        D = np.zeros((9, k))
-        for a, j in enumerate(cols):
-            if j is not None:
-                D[:, j] = dR[:, a]
-        return Rv.reshape(3, 3, order="F"), D
 
     def robot_at(self, theta):
         """The robot with the fitted values θ (stiffnesses explicit per joint, fitted necks,
@@ -245,11 +209,10 @@ class CalibrationProblem:
         if shape is None:
             return None
         k = len(theta)
-        n, nq = self.n, self.model.q_size
+        nq = self.model.q_size
         p, dp = self.pose_params(theta, i)
         z = np.asarray(shape.state, float)
-        E, Jz, Jp, Y, Yq, Yp = self._sens_for(pr["mask"])(z, p)
-        Y = Y.ravel()
+        E, Jz, Jp = self._sens_for(pr["mask"])(z, p)
         if jac:
             keep = list(range(nq))
             idx = [j for j, b in enumerate(pr["mask"]) if b]
@@ -262,10 +225,10 @@ class CalibrationProblem:
                 dq = -np.linalg.solve(A, B)[:nq]
             except np.linalg.LinAlgError:      # a singular equilibrium: least squares
                 dq = -np.linalg.lstsq(A, B, rcond=None)[0][:nq]
-            dY = Yq @ dq + Yp @ dp
-        r, rY, rth, ang, pres = self.residual_function(i)(Y, np.asarray(theta, float))
+        r, rq, rp, rth, ang, pres = self.residual_function(i)(z[:nq], p,
+                                                              np.asarray(theta, float))
         r = r.ravel()
-        J = (rY @ dY + rth).reshape(len(r), k) if jac else None
+        J = (rq @ dq + rp @ dp + rth).reshape(len(r), k) if jac else None
         stats = PoseStats()
         if pose.angles is not None:
             stats.ang2, stats.n_ang = float(np.sum(ang ** 2)), len(pose.angles.joints)
@@ -275,65 +238,33 @@ class CalibrationProblem:
 
     # ----------------------------------------------------------------- residual definitions
     def residual_function(self, i):
-        """The (cached) casadi Function of pose ``i``'s residuals, the one definition both
-        methods use: ``(Y, θ) -> (r, ∂r/∂Y, ∂r/∂θ, angle errors (rad, per measured joint),
-        marker errors (m, 3 per marker))``; ``Y = [dirs (3n), rot (9n), lower (3n)]``
-        column-major (:meth:`outputs`), ``r`` weighted by the standard deviations."""
+        """The (cached) casadi Function of pose ``i``'s residuals: ``(q, p, θ) -> (r, ∂r/∂q,
+        ∂r/∂p, ∂r/∂θ, angle errors (rad, per measured joint), marker errors (m, 3 per
+        marker))``, ``r`` weighted by the standard deviations (:meth:`residual_expressions`)."""
         f = self._res_fun.get(i)
         if f is None:
             import casadi as ca
-            Y = ca.SX.sym("Y", 15 * self.n)
+            q = ca.SX.sym("q", self.model.q_size)
+            p = ca.SX.sym("p", self.model.p_size)
             th = ca.SX.sym("theta", len(self.params))
-            r, ang, pres = self.residual_expressions(i, Y, th)
+            r, ang, pres = self.residual_expressions(i, q, p, th)
             f = self._res_fun[i] = _buffered(ca.Function(
-                "pose_residual", [Y, th],
-                [r, ca.jacobian(r, Y), ca.jacobian(r, th), ang, pres]))
+                "pose_residual", [q, p, th],
+                [r, ca.jacobian(r, q), ca.jacobian(r, p), ca.jacobian(r, th), ang, pres]))
         return f
 
-    def outputs(self, q, p):
-        """``Y(q, p)``: the forward outputs the residuals read (casadi or numpy)."""
+    def residual_expressions(self, i, q, p, th):
+        """casadi (r, angle errors, marker errors) of pose ``i`` in the symbols q, p, θ: the
+        one definition (:func:`.engine.residual_expressions`), here for the per-pose path
+        and the NLP."""
         import casadi as ca
-        out = self.model.forward(q, p)
-        return ca.vertcat(ca.vec(out[6]), ca.vec(out[1]), ca.vec(out[2]))
-
-    def residual_expressions(self, i, Y, th):
-        """casadi (r, angle errors, marker errors) of pose ``i`` in the symbols ``Y``, ``θ``.
-
-        Per measured joint, the predicted direction's two components across the measured
-        one over σ; per marker, (predicted − measured position) / σ in the measurement
-        frame (the base frame seen through the fitted rotation)."""
-        import casadi as ca
-        pose, n = self.ms.poses[i], self.n
-        rows, ang, pres = [], [], []
-        a = pose.angles
-        if a is not None:
-            e1, e2, dm = self.prep[i]["basis"]
-            for k, j in enumerate(a.joints):
-                D = Y[3 * j:3 * j + 3]
-                c1, c2 = ca.dot(ca.DM(e1[k]), D), ca.dot(ca.DM(e2[k]), D)
-                rows += [c1 / a.sd, c2 / a.sd]
-                ang.append(ca.atan2(ca.sqrt(c1 ** 2 + c2 ** 2), ca.dot(ca.DM(dm[k]), D)))
-        if pose.markers:
-            if self.rb_fun is None:
-                Rb = ca.DM.eye(3)
-            else:
-                axes = [0, 0, 0]
-                for j, par in enumerate(self.params):
-                    if par.group == "base_rotation":
-                        axes[par.index] = th[j]
-                Rb = base_rotation(ca.vertcat(*axes))
-            for mk in pose.markers:
-                i_m = mk.module
-                off = mk.offset if mk.offset is not None else np.array(
-                    [0.0, 0.0, self.robot0.modules[i_m].segment.length])
-                o_r, o_l = 3 * n + 9 * i_m, 12 * n + 3 * i_m
-                Rm = ca.reshape(Y[o_r:o_r + 9], 3, 3)
-                res = ca.mtimes(Rb, Y[o_l:o_l + 3] + ca.mtimes(Rm, ca.DM(off))) - \
-                    ca.DM(mk.position)
-                pres.append(res)
-                rows += [res[c] / float(mk.sd[c]) for c in range(3)]
-        cat = lambda v: ca.vertcat(*v) if v else ca.SX(0, 1)  # noqa: E731
-        return cat(rows), cat(ang), cat(pres)
+        from .engine import pose_data, pose_signature, residual_expressions
+        pose = self.ms.poses[i]
+        markers, joints = pose_signature(pose)
+        r, pres, ang = residual_expressions(self.model, self.robot0, self.params, q, p, th,
+                                            ca.DM(pose_data(self.robot0, pose)), markers,
+                                            joints)
+        return r, ang, pres
 
     def residuals(self, theta, poses=None, *, jac=True, priors=True):
         """Stacked (r, J, [PoseStats per pose]) over ``poses`` (default all) and the priors.
