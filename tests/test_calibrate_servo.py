@@ -261,3 +261,36 @@ def test_an_interrupted_calibration_writes_nothing(small, tmp_path, monkeypatch,
     assert "interrupted; nothing written" in capsys.readouterr().err
     assert not out.exists() and not csv.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.toml", "train.toml"]
+
+
+def test_the_batched_jacobian_is_exact(small):
+    """The batched residuals and Jacobian (engine: ∂E/∂θ through one compiled Function, one
+    batched solve) against the per-pose path (problem: ∂E/∂p ∂p/∂θ per pose) and against
+    central differences of the batched residuals (signed pulls, slack-free, base frame and
+    marker offset included)."""
+    from modten_design.calibration import expand_fit
+    from modten_design.calibration.engine import BatchProblem
+    from modten_design.calibration.problem import CalibrationProblem
+    nominal, _, train, _ = small
+    ms = train.subset(range(6))
+    markers = {"tip": (nominal.markers[0].module, np.asarray(nominal.markers[0].offset))}
+    params = expand_fit(nominal, FIT, pulled=nominal.tendon_names, markers=markers)
+    th = np.array([p.start for p in params])
+    th[0] *= 1.05
+    th[4] += 0.3 * MM
+    bp = BatchProblem(nominal, ms, params)
+    r, J, _, _ = bp.evaluate(th)
+    sub = [p for p in params if p.group not in ("base_translation", "marker_offset")]
+    cols = [j for j, p in enumerate(params) if p in sub]
+    r2, J2, _ = CalibrationProblem(nominal, ms, sub).residuals(th[cols], priors=False)
+    rb, Jb, _, _ = BatchProblem(nominal, ms, sub).evaluate(th[cols])
+    np.testing.assert_allclose(rb, r2, atol=1e-9)
+    np.testing.assert_allclose(Jb, J2, atol=1e-8 * np.abs(J2).max())
+    for j in (0, 4, len(params) - 7, len(params) - 1):   # scale, zero, translation, marker
+        h = 1e-6 * params[j].typical
+        tp, tm = th.copy(), th.copy()
+        tp[j] += h
+        tm[j] -= h
+        fd = (bp.evaluate(tp, jac=False)[0] - bp.evaluate(tm, jac=False)[0]) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, atol=1e-4 * np.abs(fd).max(),  # FD, solves
+                                   err_msg=params[j].name)               # to 1e-10
