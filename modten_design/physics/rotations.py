@@ -21,14 +21,18 @@ def euler_rotation(angles):
     """R = Rz(a_z) Ry(a_y) Rx(a_x) of three angles (rad): numpy (3, 3) for numbers, casadi
     for symbols (the robot file's ``rotation_deg`` order: a frame's orientation in its
     parent)."""
-    try:
-        ax, ay, az = (float(a) for a in np.asarray(angles, float).reshape(3))
-    except (TypeError, ValueError, RuntimeError):
-        import casadi as ca
+    import casadi as ca
+
+    symbolic = (ca.SX, ca.MX)
+    # by type, not by trying numpy: how numpy fails on a casadi symbol differs between
+    # releases (TypeError, casadi's own Exception, AttributeError 'full')
+    if isinstance(angles, symbolic) or (isinstance(angles, (list, tuple))
+                                        and any(isinstance(a, symbolic) for a in angles)):
         ax, ay, az = angles[0], angles[1], angles[2]
         c, s = ca.cos, ca.sin
         rows = lambda m: ca.vertcat(*[ca.horzcat(*r) for r in m])  # noqa: E731
     else:
+        ax, ay, az = (float(a) for a in np.asarray(angles, float).reshape(3))
         c, s = math.cos, math.sin
         rows = np.array
     rx = rows([[1, 0, 0], [0, c(ax), -s(ax)], [0, s(ax), c(ax)]])
@@ -36,7 +40,6 @@ def euler_rotation(angles):
     rz = rows([[c(az), -s(az), 0], [s(az), c(az), 0], [0, 0, 1]])
     if rows is np.array:
         return rz @ ry @ rx
-    import casadi as ca
     return ca.mtimes(rz, ca.mtimes(ry, rx))
 
 
