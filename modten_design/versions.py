@@ -26,8 +26,9 @@ __all__ = ["Supported", "SUPPORTED", "installed_version", "require", "parse_vers
 class Supported:
     """A dependency's supported range: ``floor <= version`` (and ``< ceiling`` where set).
 
-    ``tested`` is the newest release CI has passed with (the lock's), quoted in messages when
-    a newer release fails in a way that looks like an API change.
+    ``tested`` is the newest release CI has passed with (the lock's newest pin, over the
+    Pythons it covers), quoted in messages when a newer release fails in a way that looks like
+    an API change.
     """
     distribution: str
     module: str
@@ -48,8 +49,9 @@ class Supported:
 #: distribution -> supported range.  Floors: the oldest releases the whole suite passed with
 #: (``requirements/floor.txt``, tested by ``bash .ci/run floor``); ``tested``: the locked set.
 SUPPORTED: dict[str, Supported] = {s.distribution: s for s in (
-    Supported("numpy", "numpy", "1.24", "2.4.6"),
-    Supported("scipy", "scipy", "1.10", "1.17.1"),
+    Supported("numpy", "numpy", "1.24", "2.5.5"),
+    # the suite's reference rotations need 1.12's exact single-vector align_vectors
+    Supported("scipy", "scipy", "1.12", "1.18.1"),
     # 3.6.0's IPOPT plugin loads the system's libgfortran.so.5, absent on a plain machine
     # ("Plugin 'ipopt' is not found"); 3.6.1 and later carry their own
     Supported("casadi", "casadi", "3.6.1", "3.8.2"),

@@ -45,29 +45,23 @@ def test_the_supported_table_states_the_bounds_of_pyproject():
 
 def test_the_lock_pins_a_supported_release_of_every_dependency():
     lock = (ROOT / "requirements" / "lock.txt").read_text()
-    here = f"{sys.version_info.major}.{sys.version_info.minor}"
     for name, info in versions.SUPPORTED.items():
-        pins = re.findall(rf"^{re.escape(name)}==(\S+)(.*)$", lock, flags=re.M)
+        pins = re.findall(rf"^{re.escape(name)}==(\S+)", lock, flags=re.M)
         assert pins, f"{name} is not pinned in requirements/lock.txt"
-        for version, marker in pins:
+        for version in pins:
             assert versions.parse_version(version) >= versions.parse_version(info.floor), name
-        # the set CI tests on this Python: its pin is the release quoted as tested
-        mine = [v for v, marker in pins if not marker.strip()
-                or _marker_holds(marker, here)]
-        assert info.tested in mine or not mine, (name, mine, info.tested)
+        # the newest pin (over the Pythons the lock covers) is the release quoted as tested
+        assert max(pins, key=versions.parse_version) == info.tested, (name, pins, info.tested)
 
 
-def _marker_holds(marker: str, here: str) -> bool:
-    m = re.search(r"python_full_version\s*(==|>=|<|<=|>)\s*'([\d.*]+)'", marker)
-    if not m:
-        return True
-    op, v = m.groups()
-    mine = versions.parse_version(here)
-    bound = versions.parse_version(v.replace(".*", ""))
-    if op == "==":
-        return mine[:len(bound)] == bound
-    return {"<": mine < bound, "<=": mine <= bound, ">": mine > bound,
-            ">=": mine >= bound}[op]
+def test_the_floor_set_pins_each_floor():
+    floor = (ROOT / "requirements" / "floor.txt").read_text()
+    for name, info in versions.SUPPORTED.items():
+        if name == "magpylib":       # the sensing extra: not in the floor run
+            continue
+        pin, = re.findall(rf"^{re.escape(name)}==(\S+)", floor, flags=re.M)
+        assert versions.parse_version(pin)[:len(versions.parse_version(info.floor))] == \
+            versions.parse_version(info.floor), (name, pin, info.floor)
 
 
 @pytest.mark.parametrize("found, ok", [("3.4.1", False), ("3.5.0", True), ("4.0.0", True),
