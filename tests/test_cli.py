@@ -67,6 +67,9 @@ BAD = {
     ("sense", "estimate"): ["/nonexistent/m.json", "/nonexistent/s.csv", "-o", "{tmp}/e.csv"],
     ("sense", "simulate"): ["/nonexistent/robot.toml", "-o", "{tmp}/sim"],
     ("sense", "schedule"): ["/nonexistent/robot.toml"],
+    ("assemble",): ["/nonexistent/task.toml", "/nonexistent/design.json",
+                    "/nonexistent/parts.toml"],
+    ("predict",): ["/nonexistent/robot.toml", "/nonexistent/m.toml"],
 }
 
 
