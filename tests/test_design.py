@@ -104,21 +104,33 @@ def test_keepout_respected_in_independent_forward_solve():
     assert ko.met and ko.detail["clearance_mm"] == pytest.approx(min(gaps) / MM, abs=1e-6)
 
 
-def test_catalog_uses_only_catalog_values_and_at_most_m_types():
-    catalog = np.array([3.0, 4.0, 5.0, 6.0, 7.0]) * MM
+def two_tendon_task():
+    """A 4-module robot at 5 mm and two cases, one tendon each, whose tip targets come from
+    necks 7/7/4/4 mm (on the 1 mm catalog)."""
     true = make_robot([7.0, 7.0, 4.0, 4.0])
     cases = []
     for name, t in {"a": {"T1": 2.5}, "b": {"T2": 2.0}}.items():
         s = solve_shape(true, tensions=t)
         cases.append(LoadCase(name, tensions=t, gravity=False,
                               targets=(PointTarget(3, s.tip),)))
-    d = design_necks(true.with_necks(np.full(4, 5 * MM)), cases, catalog=catalog, max_types=2,
-                     tolerance_report=False)
+    return true.with_necks(np.full(4, 5 * MM)), cases
+
+
+def test_catalog_uses_only_catalog_values_and_at_most_m_types():
+    catalog = np.array([3.0, 4.0, 5.0, 6.0, 7.0]) * MM
+    robot, cases = two_tendon_task()
+    d = design_necks(robot, cases, catalog=catalog, max_types=2,
+                     tolerance_report=False, discrete="both")
     assert all(np.any(np.isclose(v, catalog, rtol=0, atol=1e-12)) for v in d.necks)
     assert len(set(d.necks.tolist())) <= 2
     assert d.catalog_choice is not None and len(d.catalog_choice) == 4
     assert d.success, d.reason
-    assert "local" in d.stats["comparison"] and "bonmin" in d.stats["comparison"]
+    comp = d.stats["comparison"]
+    assert "local" in comp and "bonmin" in comp
+    # each compared with its own tensions re-tuned: the kept one is the better of the two
+    runs = [r for r in comp.values() if r.objective is not None]
+    assert d.stats.objective == pytest.approx(min(r.objective for r in runs), rel=1e-6,
+                                              abs=1e-12)
 
 
 def test_sections_tie_necks():

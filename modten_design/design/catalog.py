@@ -1,6 +1,14 @@
 """Catalogs of printable necks: rounding with a local search whose every candidate is
 forward-solved, bonmin (casadi's MINLP plugin) for comparison or as a fallback, and the
 clustering that ties continuous necks into at most ``max_types`` types.
+
+The continuous optima of a design task are often a family (more necks and tensions than
+target components): on ``examples/reach_switch.toml`` IPOPT from the robot's necks ends at
+6.88/4.99/3.54 mm, from 6/6/6 mm at 4.80/6.57/3.46 mm, both meeting every target.  Rounding
+one of them can miss where rounding another meets (7/4/3.5 mm misses the switch's axis by
+2.5°; 5/7/3.5 mm meets), so the local search runs from several continuous optima
+(:func:`catalog_starts`) until one meets every target, and the best forward-checked design
+is kept.
 """
 from __future__ import annotations
 
@@ -14,11 +22,18 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..interrupts import raise_if_interrupted
+from ..inverse.cases import FreeLoads
 from ..inverse.evaluate import vector_jacobian
 from ..units import MM
 from .results import CatalogRun
+from .starts import neck_starts
 
-__all__ = ["kmeans1d", "local_search", "bonmin", "round_to_catalog"]
+__all__ = ["kmeans1d", "local_search", "bonmin", "round_to_catalog", "catalog_starts",
+           "CATALOG_STARTS"]
+
+#: Continuous optima the catalog local search starts from at most (the continuous stage's
+#: first, then IPOPT from the screened neck starts of :func:`.starts.neck_starts`).
+CATALOG_STARTS = 4
 
 
 def kmeans1d(x, k, iters=50):
@@ -152,7 +167,8 @@ def local_search(groups, catalog, max_types, dg, free_list, base_res, evaluate, 
 
 def bonmin(nlp, catalog, max_types, dg, x0):
     """bonmin (casadi's MINLP plugin) on the same NLP with binaries z_gc (group g uses
-    catalog entry c) and y_c; ``x0`` the NLP's start.  None when it finds no design."""
+    catalog entry c) and y_c; ``x0`` the NLP's start.  Returns ``(necks per group, free
+    loads of its solution)``, None when it finds no design."""
     import casadi as ca
 
     ng, K = nlp.ng, len(catalog)
@@ -209,62 +225,122 @@ def bonmin(nlp, catalog, max_types, dg, x0):
         return None
     xv = np.asarray(r["x"]).ravel()
     zv = xv[nlp.nx:nlp.nx + ng * K].reshape(ng, K)
-    return catalog[np.argmax(zv, axis=1)]
+    x = xv[:nlp.nx]
+    return catalog[np.argmax(zv, axis=1)], FreeLoads(nlp.tensions(x), nlp.pulls_mm(x))
+
+
+def _nearest(catalog, necks_g) -> tuple:
+    return tuple(int(i) for i in np.argmin(np.abs(catalog[None, :] - necks_g[:, None]), axis=1))
+
+
+def catalog_starts(problem, cand, nlp, k=CATALOG_STARTS):
+    """Continuous optima for the catalog local search, lazily: ``cand`` (the continuous
+    stage's), then IPOPT from the screened neck starts (:func:`.starts.neck_starts`, best
+    forward objective first).  A start whose nearest catalog necks equal an earlier start's
+    is skipped (the same rounding), as is one whose shapes do not converge; at most ``k``."""
+    catalog = problem.options.catalog
+    seen = {_nearest(catalog, cand.necks_g)}
+    yield cand, "the continuous optimum"
+    n = 1
+    if n >= k:
+        return
+    for st in neck_starts(problem, nlp.G, FreeLoads.midpoints(problem.prepared)):
+        dg, fr, sol = problem.run_nlp(nlp, st.necks_g, st.free)
+        c = problem.candidate(nlp, dg, fr, sol)
+        key = _nearest(catalog, dg)
+        if not c.converged or key in seen:
+            continue
+        seen.add(key)
+        yield c, (f"the continuous optimum {', '.join(f'{v / MM:.2f}' for v in dg)} mm "
+                  f"(IPOPT {sol.status} from the {st.source})")
+        n += 1
+        if n >= k:
+            return
+
+
+def _rank(met, objective):
+    """Sort key of a catalog design: meeting every target first, then the objective."""
+    return (not met, objective)
 
 
 def round_to_catalog(problem, cand, nlp, search):
     """The catalog stage: local search (and/or bonmin) from the continuous candidate ``cand``
     of ``nlp``, compared by ``search`` (:class:`~.robust.SearchObjective`); the free tensions
-    re-tuned for the chosen necks.  Returns ``(candidate, method, comparison, choice)``."""
+    re-tuned for the chosen necks.  The local search runs from the continuous optima of
+    :func:`catalog_starts` until one gives a design meeting every target; the best by
+    (targets met, forward-checked objective) is kept.  bonmin's design is compared with its
+    free tensions re-tuned by the same fixed-neck solve.  Returns ``(candidate, method,
+    comparison, choice)``; ``problem.notes["catalog_starts"]`` lists the starts searched."""
     o, say = problem.options, problem.say
     catalog, max_types, discrete = o.catalog, o.max_types, o.discrete
-    free_list, dg = cand.free, cand.necks_g
     has_free = any(pc.free or pc.free_pulls for pc in problem.prepared)
     comparison = {}
     best = best_free = None
+    best_key = (True, math.inf)
+
+    def retune(dgc, free):
+        return problem.run_nlp(nlp, dgc, free, fix=dgc)[1] if has_free else free
+
     if discrete in ("auto", "local", "both"):
         say(f"catalog of {catalog.size} necks, at most {max_types or 'any'} types: rounding "
             "+ local search")
         t0 = time.perf_counter()
         c0 = problem.counter[0]
-        refine = None
-        if has_free:
-            def refine(dgc):
-                return problem.run_nlp(nlp, dgc, free_list, fix=dgc)[1]
-        dl, fl, ol, tried = local_search(problem.groups, catalog, max_types, dg, free_list,
-                                         cand.evaluation.cases, search, say, o.tolerance,
-                                         o.direction_tolerance, refine)
-        problem.notes["catalog_tried"] = tried     # the robust stage ranks them too
-        comparison["local"] = CatalogRun(ol, time.perf_counter() - t0, problem.counter[0] - c0,
-                                         (nlp.G @ dl / MM).tolist())
-        best, best_free = ("local", dl), fl
+        runs, tried_all = [], []
+        for start, words in catalog_starts(problem, cand, nlp, CATALOG_STARTS):
+            if runs:
+                say(f"catalog: local search again, from {words}")
+
+            def refine(dgc, free=start.free):
+                return retune(dgc, free)
+
+            dl, fl, ol, tried = local_search(problem.groups, catalog, max_types,
+                                             start.necks_g, start.free,
+                                             start.evaluation.cases, search, say,
+                                             o.tolerance, o.direction_tolerance,
+                                             refine if has_free else None)
+            tried_all += tried
+            met = bool(problem.evaluate(nlp.G, dl, fl).success)
+            runs.append({"start": words, "start_necks_mm": (nlp.G @ start.necks_g / MM).tolist(),
+                         "necks_mm": (nlp.G @ dl / MM).tolist(),
+                         "group_necks_mm": (np.asarray(dl) / MM).tolist(), "objective": float(ol),
+                         "met": met})
+            if _rank(met, ol) < best_key:
+                best, best_free, best_key = ("local", dl), fl, _rank(met, ol)
+            if met:
+                break
+        problem.notes["catalog_tried"] = tried_all     # the robust stage ranks them too
+        problem.notes["catalog_starts"] = runs
+        comparison["local"] = CatalogRun(best_key[1], time.perf_counter() - t0,
+                                         problem.counter[0] - c0,
+                                         (nlp.G @ best[1] / MM).tolist())
     local_ok = False
     if discrete == "auto":
-        local_ok = problem.evaluate(nlp.G, best[1], best_free).success
+        local_ok = not best_key[0]
     if o.robust in ("yield", "quantile") and discrete == "auto":
         local_ok = True     # the sampled robust stage follows: bonmin's minutes buy no yield
     if discrete in ("bonmin", "both") or (discrete == "auto" and not local_ok):
         say("catalog: bonmin (MINLP)")
         t0 = time.perf_counter()
         c0 = problem.counter[0]
-        db = bonmin(nlp, catalog, max_types, dg, problem.x0(nlp, dg, free_list))
-        if db is not None:
-            rb = search(db, free_list)
+        out = bonmin(nlp, catalog, max_types, cand.necks_g,
+                     problem.x0(nlp, cand.necks_g, cand.free))
+        if out is not None:
+            db, fb = out
+            fb = retune(db, fb)
+            rb = search(db, fb)
+            met = bool(rb.success)      # the nominal check (a robust objective aside)
             comparison["bonmin"] = CatalogRun(rb.objective, time.perf_counter() - t0,
                                               problem.counter[0] - c0,
                                               (nlp.G @ db / MM).tolist())
-            if best is None or rb.objective < comparison["local"].objective:
-                best, best_free = ("bonmin", db), free_list
+            if _rank(met, rb.objective) < best_key:
+                best, best_free, best_key = ("bonmin", db), fb, _rank(met, rb.objective)
         else:
             comparison["bonmin"] = CatalogRun(None, time.perf_counter() - t0,
                                               note="bonmin found no feasible design")
     if best is None:
         raise ConvergenceError("no catalog design found (bonmin failed)")
     dg = best[1]
-    free = best_free
-    if has_free:
-        say("re-tuning the free tensions for the catalog necks")
-        _, free, _ = problem.run_nlp(nlp, dg, best_free, fix=dg)
-    out = problem.candidate(nlp, dg, free)
+    out = problem.candidate(nlp, dg, best_free)     # its tensions were re-tuned already
     choice = [int(np.argmin(np.abs(catalog - v))) for v in nlp.G @ dg]
     return out, f"catalog ({best[0]})", comparison, choice

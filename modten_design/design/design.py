@@ -137,7 +137,11 @@ def design_necks(robot, cases, *, law=None, neck_range=None, catalog=None, max_t
         Method for catalogs: rounding + local search with forward solves, bonmin, or both
         (the better design is kept; both are reported in ``stats.comparison``); "auto":
         local search, and bonmin too only when the local design misses a target (bonmin is
-        20-60x slower on 10 modules, benchmarks/bench_design.py).
+        20-60x slower on 10 modules, benchmarks/bench_design.py).  The local search starts
+        from the continuous optimum and, while its design misses a target, from further
+        continuous optima (IPOPT from screened neck starts whose rounding differs, at most
+        :data:`.catalog.CATALOG_STARTS` in all); the best forward-checked design is kept
+        and ``stats.stages`` lists every start.
     init : (n,) m, optional
         Initial necks (default: closed form where it applies, else the robot's necks, else
         mid-range).
@@ -341,7 +345,7 @@ def _design(problem, d0g, init_src, free0, t_start) -> Design:
             max((c.max_error for c in ev.cases), default=0.0),
             max((c.max_direction_error for c in ev.cases), default=0.0),
             cont.free.tension_dict(problem.prepared))
-        stages.append(f"catalog stage ({method}, from the continuous optimum): "
+        stages.append(f"catalog stage ({method}, {_catalog_start_words(problem)}): "
                       f"{_met_words(cand.evaluation)}")
     robust_cand = info = None
     if o.robust in ROBUST_SAMPLED and cand.converged:
@@ -350,6 +354,15 @@ def _design(problem, d0g, init_src, free0, t_start) -> Design:
                    comparison=comparison, continuous=continuous,
                    continuous_objective=continuous_objective, robust=phase.robust,
                    stages=stages, robust_cand=robust_cand, robust_info=info)
+
+
+def _catalog_start_words(problem) -> str:
+    runs = problem.notes.get("catalog_starts") or []
+    if len(runs) <= 1:
+        return "from the continuous optimum"
+    return "local search from " + "; ".join(
+        f"{r['start']}: {'/'.join(f'{v:g}' for v in r['group_necks_mm'])} mm "
+        f"{'meets' if r['met'] else 'misses'} (objective {r['objective']:.4g})" for r in runs)
 
 
 def _met_words(ev) -> str:
