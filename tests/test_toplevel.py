@@ -31,8 +31,11 @@ TOP = {
 }
 
 ROOT = Path(mtd.__file__).parent
+#: the bundled data (fea_data/, examples/) is installed as packages of data, not code
+DATA_PACKAGES = {"fea_data", "examples"}
 PACKAGES = ["modten_design"] + sorted(f"modten_design.{m.name}"
-                                      for m in pkgutil.iter_modules([str(ROOT)]) if m.ispkg)
+                                      for m in pkgutil.iter_modules([str(ROOT)])
+                                      if m.ispkg and m.name not in DATA_PACKAGES)
 FEATURE = type(__future__.annotations)
 
 
