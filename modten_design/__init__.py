@@ -22,7 +22,7 @@ from .errors import (ConvergenceError, DataError, DependencyError, GeometryError
                      ModtenError, OutputError, OutputExistsError, ParameterError)
 from .resources import bundled_path  # noqa: F401
 
-__version__ = "0.1.0"
+__version__ = "0.3.0"
 
 #: the top level: public name -> the sub-package that defines it (imported on first access)
 _PUBLIC = {
@@ -43,7 +43,7 @@ _PUBLIC = {
     "show_versions": "sysinfo",
 }
 
-#: names the top level held until 0.1.0, now only in their sub-package: they still work for
+#: names the top level held up to version 0.2 (whose package said 0.1.0), now only in their sub-package: they still work for
 #: one release, with a DeprecationWarning naming the new place
 _MOVED = {name: package for package, names in {
     "robot": ("JointSpec", "SegmentSpec", "Module", "Tendon", "Plane", "Sphere", "Box", "Capsule",

@@ -1,7 +1,7 @@
 """The top level holds the entry points a user types and nothing else; every other public name
 is in its sub-package's ``__all__``; no namespace of the package holds an imported module.
 
-The names the top level held until 0.1.0 keep working for one release with a
+The names the top level held up to version 0.2 keep working for one release with a
 DeprecationWarning that names their new place.
 """
 import __future__
@@ -78,7 +78,7 @@ def test_a_moved_name_still_works_with_a_warning_naming_its_new_place(package, n
 
 
 def test_the_old_names_of_the_readme_and_the_notebooks_are_all_kept():
-    """The 0.1.0 top level had these; each is now either at the top or moved (not dropped)."""
+    """The version 0.2 top level had these; each is now either at the top or moved (not dropped)."""
     old = {"load_robot", "solve_shape", "Loads", "load_task", "design_task", "find_tensions",
            "calibrate", "fit_stiffness_law", "solve_bending", "read_fea", "robot_from_dict",
            "LoadCase", "PointTarget", "closed_form_stiffness", "default_law", "plot_shape"}
