@@ -42,7 +42,9 @@ FEATURE = type(__future__.annotations)
 def test_the_top_level_lists_exactly_the_entry_points():
     assert sorted(mtd.__all__) == sorted(TOP) and len(mtd.__all__) == len(TOP)
     subpackages = {p.rsplit(".", 1)[1] for p in PACKAGES[1:]}
-    assert {n for n in dir(mtd) if not n.startswith("_")} == (TOP | subpackages) - {"__version__"}
+    # a data package shows up once bundled_path has loaded it (an installed package)
+    shown = {n for n in dir(mtd) if not n.startswith("_")} - DATA_PACKAGES
+    assert shown == (TOP | subpackages) - {"__version__"}
 
 
 def test_every_top_level_name_is_its_sub_package_object_and_warns_nothing():
