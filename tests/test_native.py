@@ -74,6 +74,30 @@ def test_nonlinear_energy_matches_its_analytic_minimum(cache):
     np.testing.assert_allclose(z, np.arcsinh(p), rtol=1e-12)
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_both_batch_drivers_reach_the_analytic_minima(cache, rng, threads):
+    """The plain batch (a fresh factor per case) and the warm batch (each thread carrying its
+    factor from case to case, along a path of alike cases) on E = Σ cosh(z_i) − p_i z_i,
+    whose minimum is z_i = asinh(p_i): same answers, and the warm one factorises less."""
+    n, B = 4, 64
+    fn = system_of(lambda z, p: ca.sum1(ca.cosh(z)) - ca.dot(p, z), n, n)
+    nn = N.NativeNewton(fn, cache_dir=cache)
+    P = np.cumsum(rng.uniform(0.0, 0.05, size=(B, n)), axis=0) + np.linspace(-1, 1, n)
+    Z0 = np.zeros((B, n))
+    st1, _, res1, z1 = nn.solve_batch(Z0, P, 1e-12, 100, 0.5, threads=threads)
+    full_plain = nn.last_evaluations[:, 0].sum()
+    st2, _, res2, z2 = nn.solve_warm_batch(np.arcsinh(P[:1]).repeat(B, 0), P, 1e-12, 100, 0.5,
+                                           threads=threads)
+    full_warm = nn.last_evaluations[:, 0].sum()
+    assert (st1 == N.CONVERGED).all() and (st2 == N.CONVERGED).all()
+    assert res1.max() <= 1e-12 and res2.max() <= 1e-12
+    np.testing.assert_allclose(z1, np.arcsinh(P), rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(z2, np.arcsinh(P), rtol=1e-11, atol=1e-12)
+    assert full_warm < full_plain
+    with pytest.raises(ValueError, match="solve_warm_batch needs Z"):
+        nn.solve_warm_batch(Z0[:, :2], P, 1e-12, 100, 0.5)
+
+
 def test_failures_are_reported_not_converged(cache):
     n = 2
     # double well E = z⁴/4 − z²/2 − p z: at z = 0 the Hessian is −1 (not positive definite)

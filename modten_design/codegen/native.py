@@ -435,18 +435,9 @@ class NativeNewton:
         ``threads``: rows split over that many threads (None: the available cores; see
         :func:`~modten_design.codegen.parallel.thread_count`), each with a twin of this
         evaluator."""
-        from .parallel import run_parts, split, thread_count
+        from .parallel import run_parts
         self._options(tol, max_iter, max_step)
-        Z = np.array(Z, dtype=float, order="C")
-        P = np.ascontiguousarray(P, dtype=float)
-        B = len(Z)
-        if Z.shape != (B, self.nz) or P.shape != (B, self.np):
-            raise ValueError(f"solve_batch needs Z ({B}, {self.nz}) and P ({B}, {self.np}), "
-                             f"got {Z.shape} and {P.shape}")
-        info = np.zeros((B, 5))
-        status = np.zeros(B, dtype=np.int64)
-        ranges = split(B, thread_count(threads, B)) if B else []
-        twins = self._twins(len(ranges))
+        Z, P, info, status, ranges, twins = self._batch_buffers("solve_batch", Z, P, threads)
 
         def work(k, a, b):
             t = twins[k]
@@ -463,17 +454,9 @@ class NativeNewton:
         before it, so rows ordered along a path of alike cases need residual evaluations
         only.  ``refine``: how far below ``tol`` the chord steps go.  A case that fails
         keeps its row of ``Z``."""
-        from .parallel import run_parts, split, thread_count
-        Z = np.array(Z, dtype=float, order="C")
-        P = np.ascontiguousarray(P, dtype=float)
-        B = len(Z)
-        if Z.shape != (B, self.nz) or P.shape != (B, self.np):
-            raise ValueError(f"solve_warm_batch needs Z ({B}, {self.nz}) and P ({B}, "
-                             f"{self.np}), got {Z.shape} and {P.shape}")
-        info = np.zeros((B, 5))
-        status = np.zeros(B, dtype=np.int64)
-        ranges = split(B, thread_count(threads, B)) if B else []
-        twins = self._twins(len(ranges))
+        from .parallel import run_parts
+        Z, P, info, status, ranges, twins = self._batch_buffers("solve_warm_batch", Z, P,
+                                                                threads)
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((max(len(ranges), 1), factor_size(self.nz)))
 
@@ -491,6 +474,21 @@ class NativeNewton:
         """A :class:`WarmNewton` on this library: buffers of its own, a kept factor."""
         return WarmNewton(self, tol=tol, max_iter=max_iter, max_step=max_step, refine=refine,
                           block=block)
+
+    def _batch_buffers(self, name, Z, P, threads):
+        """A batch's arrays, checked: its unknowns (a C-ordered copy, solved in place), its
+        parameters, the (B, 5) info and (B,) status rows the C loop fills, the threads'
+        ranges of cases and an evaluator twin for each range."""
+        from .parallel import split, thread_count
+        Z = np.array(Z, dtype=float, order="C")
+        P = np.ascontiguousarray(P, dtype=float)
+        B = len(Z)
+        if Z.shape != (B, self.nz) or P.shape != (B, self.np):
+            raise ValueError(f"{name} needs Z ({B}, {self.nz}) and P ({B}, {self.np}), "
+                             f"got {Z.shape} and {P.shape}")
+        ranges = split(B, thread_count(threads, B)) if B else []
+        return (Z, P, np.zeros((B, 5)), np.zeros(B, dtype=np.int64), ranges,
+                self._twins(len(ranges)))
 
     def _twins(self, k):
         """This evaluator and k − 1 twins (kept: one per part of a threaded batch)."""
