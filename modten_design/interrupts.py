@@ -11,7 +11,9 @@ a flag before they raise, so that code which looks at a solver's status afterwar
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 
 __all__ = ["Interrupted", "handling_signals", "interrupted", "raise_if_interrupted",
@@ -87,6 +89,22 @@ def handling_signals():
     old = {s: signal.getsignal(s) for s in _SIGNALS}
     for s in _SIGNALS:
         signal.signal(s, _handler)
+    old_hook = sys.unraisablehook
+
+    def unraisable(info):
+        # a signal that lands in a finaliser or weakref callback raises there, where Python
+        # only prints "Exception ignored in ..." and goes on: deliver it again, so that it
+        # is raised in the command's own code, and print nothing
+        if isinstance(info.exc_value, Interrupted):
+            # from another thread, a moment later, so that the handler runs after this
+            # callback has returned
+            timer = threading.Timer(0.005, os.kill, (os.getpid(), info.exc_value.signum))
+            timer.daemon = True
+            timer.start()
+            return
+        old_hook(info)
+
+    sys.unraisablehook = unraisable
     try:
         yield
     except SystemError as exc:
@@ -97,6 +115,7 @@ def handling_signals():
             raise
         raise cause from None
     finally:
+        sys.unraisablehook = old_hook
         for s, h in old.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 

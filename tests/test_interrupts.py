@@ -219,6 +219,23 @@ def test_a_killed_command_leaves_no_compiler_and_no_temporary_files(tmp_path, si
     assert not (tmp_path / "out").exists()
 
 
+def test_an_interrupt_inside_a_finaliser_is_neither_printed_nor_lost(capsys):
+    """A signal landing in a finaliser or weakref callback (seen with a garbage collection
+    under SIGTERM) raises where Python only prints "Exception ignored": it is delivered
+    again, raised in the command's own code, and nothing is printed."""
+    class Finalised:
+        def __del__(self):
+            raise Interrupted(signal.SIGTERM)      # what the handler does there
+
+    with pytest.raises(Interrupted) as info:
+        with handling_signals():
+            Finalised()                             # dropped at once: __del__ runs here
+            for _ in range(100):                    # the signal delivered again lands here
+                time.sleep(0.01)
+    assert info.value.signum == signal.SIGTERM
+    assert "Exception ignored" not in capsys.readouterr().err
+
+
 def test_casadi_swallows_ctrl_c_and_the_flag_still_tells():
     """A real SIGINT inside an IPOPT solve: casadi catches it and returns a status, and the
     flag set by our handler turns that status back into an interrupt; or (casadi on Python
