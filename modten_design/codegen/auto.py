@@ -254,6 +254,9 @@ class AutoCompiler:
         if a is None or b is None:
             return None
         tag = f"{a}\n{b}\n{' '.join(e.flags)}\n{e.native}\n{cpu_tag(e.flags)}"
+        if e.native:                # a list of libraries with an older driver is not theirs
+            from .native_driver import DRIVER
+            tag += "\n" + hashlib.sha1(DRIVER.encode()).hexdigest()
         name = hashlib.sha1(tag.encode()).hexdigest()[:20]
         return os.path.join(self.cache_dir or default_codegen_dir(), f"libs_{name}.json")
 

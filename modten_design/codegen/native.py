@@ -41,7 +41,7 @@ import numpy as np
 from .native_driver import DRIVER
 
 __all__ = ["CONVERGED", "ITERATION_LIMIT", "STALLED", "NOT_FINITE", "NOT_DEFINITE",
-           "FAILED", "BEYOND_BOUND", "MAX_UNKNOWNS", "BATCH_STEP", "chol_solve_sx",
+           "FAILED", "BEYOND_BOUND", "MAX_UNKNOWNS", "BATCH_STEP", "CHAIN", "chol_solve_sx",
            "residual_function", "native_applies", "driver_source", "library_parts", "NativeNewton", "WarmNewton",
            "linear_loads", "linear_of", "MAX_LINEAR"]
 
@@ -54,6 +54,8 @@ __all__ = ["CONVERGED", "ITERATION_LIMIT", "STALLED", "NOT_FINITE", "NOT_DEFINIT
 MAX_UNKNOWNS = 64
 #: Cases per C call of a batch (~5 ms at 10 µs a case): Ctrl-C is seen between two calls.
 BATCH_STEP = 512
+#: Cases of one chain of :meth:`NativeNewton.solve_chain_batch` (a cold start each: ~20 µs).
+CHAIN = 256
 
 
 def chol_solve_sx(A, rhs):
@@ -187,6 +189,7 @@ def driver_source(system, res_fn, *, residual=0, jacobian=2) -> str:
             f"#define MTD_SOLVE {name}_solve\n#define MTD_BATCH {name}_solve_batch\n"
             f"#define MTD_WARM {name}_solve_warm\n"
             f"#define MTD_WARM_BATCH {name}_solve_warm_batch\n"
+            f"#define MTD_CHAIN_BATCH {name}_solve_chain_batch\n"
             f"#define MTD_FACTOR_SIZE {name}_factor_size\n"
             f"#define MTD_HOT {name}_solve_hot\n"
             f"#define MTD_NL {len(lin)}\n#define MTD_NG {len(rG)}\n")
@@ -250,7 +253,11 @@ class NativeNewton:
         warm_batch = getattr(lib, f"{name}_solve_warm_batch")
         warm_batch.restype = None
         warm_batch.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
+        chain = getattr(lib, f"{name}_solve_chain_batch")
+        chain.restype = None
+        chain.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
         self._solve, self._batch, self._warm_batch = solve, batch, warm_batch
+        self._chain_batch = chain
         size = getattr(lib, f"{name}_factor_size")     # absent in an older driver: rebuild
         size.restype, size.argtypes = ctypes.c_longlong, []
         #: Length of a kept-factor buffer of the warm driver (``MTD_WARM``).
@@ -318,6 +325,38 @@ class NativeNewton:
                           info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4],
                           t._ptr[5], factors[k].ctypes.data)
         run_parts(work, ranges, step=BATCH_STEP)
+        self.last_evaluations = info[:, 2:4].astype(int)
+        return status, info[:, 0].astype(int), info[:, 1], Z
+
+    def solve_chain_batch(self, Z, P, tol, max_iter, max_step, threads=1, refine=1e-3,
+                          then=None):
+        """The rows of ``P`` (B, np) as paths of alike cases (``MTD_CHAIN_BATCH``): chains
+        of :data:`CHAIN` consecutive rows, each from its first row of ``Z``; every later
+        case of a chain starts from the end of the one before it moved along that case's
+        tangent, with a factor of its own.  The chains are split over ``threads`` (whole
+        chains: the result does not depend on the thread count).  ``then(a, b)``: called
+        in the chain's thread after chain ``a:b`` is solved (work on it while another
+        chain is in C).  Returns as :meth:`solve_batch`; a case that fails keeps its
+        start."""
+        from .parallel import run_parts, split, thread_count
+        B = len(Z)
+        chains = -(-B // CHAIN)
+        parts = split(chains, thread_count(threads, chains)) if B else []
+        ranges = [(a * CHAIN, min(B, b * CHAIN)) for a, b in parts]
+        Z, P, info, status, _, twins = self._batch_buffers("solve_chain_batch", Z, P, 1)
+        twins = self._twins(len(ranges))
+        opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
+        factors = np.zeros((max(len(ranges), 1), self.factor_size))
+
+        def work(k, a, b):                      # one chain (pieces of CHAIN rows)
+            t = twins[k]
+            factors[k] = 0.0                    # a chain starts afresh
+            t._chain_batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data, opt.ctypes.data,
+                           info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4],
+                           t._ptr[5], factors[k].ctypes.data)
+            if then is not None:
+                then(a, b)
+        run_parts(work, ranges, step=CHAIN)
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 

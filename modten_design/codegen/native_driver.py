@@ -383,6 +383,48 @@ CASADI_SYMBOL_EXPORT void MTD_BATCH(casadi_int B, casadi_real* Z, const casadi_r
   for (b = 0; b < B; ++b)
     status[b] = MTD_SOLVE(Z + b * MTD_NZ, P + b * MTD_NP, opt, info + 5 * b, iw, w);
 }
+/* B cases along a path of alike cases, each with a factor of its own: case 0 from its row
+   of Z, every later one from the end of the case before it moved along that case's
+   tangent (the Newton step of its factor for the residual predicted under the new loads,
+   F + G dp over mtd_lin: no evaluation), then the Newton of MTD_SOLVE from there (a full
+   evaluation, then chord steps).  fac: MTD_FAC_SIZE entries (as MTD_WARM's).  A case that
+   fails keeps its start; the next one then starts from there without a tangent. */
+CASADI_SYMBOL_EXPORT void MTD_CHAIN_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,
+                                          const casadi_real* opt, casadi_real* info,
+                                          casadi_int* status, casadi_int* iw, casadi_real* w,
+                                          casadi_real* fac) {
+  casadi_real *A = fac, *d = fac + MTD_NZ * MTD_NZ, *Fl = fac + MTD_FAC_F,
+              *G = fac + MTD_FAC_G, *pl = fac + MTD_FAC_P;
+  casadi_real Fp[MTD_NZ], s[MTD_NZ], z0[MTD_NZ], tol = opt[0], refine = opt[3];
+  casadi_int b, i, j;
+  int kept, g_ok, ok;
+  mtd_work k;
+  k.A = A; k.d = d; k.Ki = 0;
+  for (b = 0; b < B; ++b) {
+    casadi_real* z = Z + b * MTD_NZ;
+    const casadi_real* p = P + b * MTD_NP;
+    if (b > 0) for (i = 0; i < MTD_NZ; ++i) z[i] = z[i - MTD_NZ];
+    for (i = 0; i < MTD_NZ; ++i) z0[i] = z[i];
+    ok = fac[MTD_FAC_OK] != 0 && MTD_NL > 0;     /* z: the last equilibrium, its F, G kept */
+    for (i = 0, j = 0; ok && i < MTD_NP; ++i) {
+      if (j < MTD_NL && mtd_lin[j] == i) { s[j] = p[i] - pl[i]; ++j; }
+      else ok = p[i] == pl[i];
+    }
+    if (ok) {                                 /* the tangent: the step for F + G dp */
+      for (i = 0; i < MTD_NZ; ++i) Fp[i] = Fl[i];
+      for (i = 0; i < MTD_NG; ++i) Fp[mtd_g_row[i]] += G[i] * s[mtd_g_col[i]];
+      mtd_step(&k, Fp, s, opt[2]);
+      for (i = 0; i < MTD_NZ; ++i) z[i] += s[i];
+    }
+    kept = 0;
+    status[b] = mtd_newton(z, p, opt, info + 5 * b, iw, w, A, d, &kept, refine * refine,
+                           refine, 1, MTD_NL ? G : 0, 0, Fl, &g_ok, 0);
+    ok = status[b] == 0 && g_ok && kept;      /* kept: A holds a positive definite factor */
+    fac[MTD_FAC_OK] = ok;
+    if (ok) for (i = 0; i < MTD_NP; ++i) pl[i] = p[i];
+    if (status[b]) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
+  }
+}
 /* B cases, each from its row of Z and the factor the case before it kept (fac as in
    MTD_WARM, carried along: cases ordered so that neighbours are alike need few steps). */
 CASADI_SYMBOL_EXPORT void MTD_WARM_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,

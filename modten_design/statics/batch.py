@@ -5,9 +5,14 @@ Newton runs in lockstep over the whole batch: the solver's system is evaluated f
 cases by one call of a mapped casadi Function (``Function.map``; compiled C once built), the
 Newton systems are solved together (batched Cholesky where the Jacobian is the symmetric
 Hessian of an energy, batched LU otherwise), each case with its own backtracking line search
-and active set.  Cases start from the solved case nearest in load space (seeds first, then
-waves of cases whose nearest solved neighbour is ever closer): a path of cases warm-starts
-along itself, a grid from its coarser levels.
+and active set.  Where the structure's native Newton is compiled (force control, no
+contact), the whole Newton runs in C along a path through the cases (their order on a
+Hilbert curve in load space, :mod:`.pathorder`, cut into chains of
+:data:`~modten_design.codegen.native.CHAIN` cases split over the threads): each case starts
+from the equilibrium of the case before it moved along that case's tangent.  Otherwise cases
+start from the solved case nearest in load space (seeds first, then waves of cases whose
+nearest solved neighbour is ever closer): a path of cases warm-starts along itself, a grid
+from its coarser levels.
 
 Every case is then checked as :func:`~modten_design.statics.solve_shape` checks it (residual
 at the final point, tendons that no longer bend their joints toward their side); a case the
@@ -34,6 +39,7 @@ from ..codegen.parallel import thread_twin
 from ..errors import ConvergenceError, ParameterError
 from ..units import MM
 from .loads import Loads
+from .pathorder import hilbert_order
 from .lockstep import (BATCH_FLAGS, CHUNK, MAX_LOCKSTEP_ITER, SMALL_CHUNK, FusedNewton,
                        Lockstep, Mapped, affine_starts, fused_step, residual_only,
                        seed_waves, solve_lockstep)
@@ -261,8 +267,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         the background (it starts after 30 cases; later batches use it); True: compile now
         (seconds, once per machine); False: never.
     warm : bool
-        Start cases from their nearest solved neighbour in load space (default), else all
-        from straight.
+        Start cases from a neighbour in load space (default: the case before on the path,
+        or the nearest solved one), else all from straight.
     fallback : bool
         Solve cases the lockstep Newton leaves unconverged alone with ``solve_shape``.
     options : SolverOptions, optional
@@ -390,17 +396,24 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     X = X[:, span > 0] / span[span > 0]
     if not warm:
         waves = [(np.arange(B), np.full(B, -1))]
-    elif native is not None:            # predicted from d + 1 neighbours; fewer, larger
-        # waves (16, 112, the rest of 1,000: 9.5 against 10.0 µs a case with 16, 48, 192,
-        # the rest; benchmarks/bench_statics.py's batch, interleaved)
-        waves = seed_waves(X, factor=8, neighbours=X.shape[1] + 1)
+    elif native is not None:            # a path through the cases instead
+        waves = []
     else:
         waves = seed_waves(X)
     ok = np.zeros(B, bool)
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
     general = np.ones(B, bool)
-    if native is not None:             # the whole Newton in C, case after case
+    if native is not None and warm:    # the whole Newton in C, along a path of cases
+        res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
+        _, fwd, is_compiled = evaluators(res_fn)
+        order = hilbert_order(X)
+        st, i_, r_, Zn = native.solve_chain_batch(np.zeros((B, nz)), P[order], tol,
+                                                  lock_iter, max_step, threads)
+        good = st == 0
+        Z[order], ok[order], its[order], res[order] = Zn, good, i_, r_
+        general[order] = ~good
+    elif native is not None:           # the whole Newton in C, case after case
         res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
         _, fwd, is_compiled = evaluators(res_fn)
         for idx, nbrs in waves:
@@ -452,7 +465,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     q = Z[:, :nq]
     # the forward map in this thread: its blocks are short C calls between numpy copies,
     # and threads taking turns at the interpreter lock made it slower, not faster
-    out = fwd(q, P)
+    out = fwd(q, P, threads=threads)
     turn = _named_out(fwd, out, "turn", B).transpose(0, 2, 1)     # (B, m, n)
     loaded = T > 0
     if nd:
