@@ -33,6 +33,7 @@
 import time
 _t0 = time.perf_counter()
 
+import os
 import tempfile
 from pathlib import Path
 
@@ -104,15 +105,20 @@ print(f"largest published azimuth error at λ = 30°: {np.abs(err_deg).max():.1f
 # write, then read back.
 
 # %%
+# 120 training waypoints, 16 a joint for the calibration, 20 held-out poses (the test suite,
+# which only checks that the notebook runs, sets MODTEN_NOTEBOOK_QUICK=1: 40, 10 and 10, the
+# same fits on fewer waypoints)
+quick = bool(os.environ.get("MODTEN_NOTEBOOK_QUICK"))
+n_train, n_cal, n_held = (40, 10, 10) if quick else (120, 16, 20)
 rng = np.random.default_rng(7)
 units = draw_units(n, Nuisances(), rng)
 kin = Kinematics(robot)
 folder = Path(tempfile.mkdtemp())
-cols, _ = simulate_rig(spec, units, [1], waypoints=120, seed=1)
+cols, _ = simulate_rig(spec, units, [1], waypoints=n_train, seed=1)
 write_samples(folder / "train.csv", *cols)
-cols, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=16, seed=2)
+cols, _ = simulate_rig(spec, units, range(1, n + 1), waypoints=n_cal, seed=2)
 write_samples(folder / "cal.csv", *cols)
-q_true = statics_poses(robot, 20, rng)
+q_true = statics_poses(robot, n_held, rng)
 write_samples(folder / "robot.csv", *simulate_robot(spec, units, kin, q_true, seed=3))
 print(open(folder / "robot.csv").read().splitlines()[:3])
 
@@ -132,8 +138,8 @@ for j, fit in list(model.fits.items())[:4]:
           f"{fit['mount_turn_sigma_deg']:.1f}° (prior 2°)")
 
 # %% [markdown]
-# Both estimators on the held-out poses (20 here; `benchmarks/bench_sensing.py` measures on
-# 100).
+# Both estimators on the held-out poses (20 here, 10 in the test suite;
+# `benchmarks/bench_sensing.py` measures on 100).
 
 # %%
 held = read_samples(folder / "robot.csv")
