@@ -55,7 +55,24 @@ def small():
 @pytest.fixture(scope="module")
 def fitted(small):
     nominal, truth, train, val = small
-    return calibrate(nominal, train, FIT_SMALL, cv=2, validate=val)
+    # on the compiled library (1 s warm; the suite's "auto" is casadi's virtual machine, 5 s):
+    # the same fit, test_the_compiled_fit_is_the_virtual_machines
+    return calibrate(nominal, train, FIT_SMALL, cv=2, validate=val, compiled=True)
+
+
+def test_the_compiled_fit_is_the_virtual_machines(small):
+    """The fit on the compiled library is the one on casadi's virtual machine (the same
+    iterates to rounding), so a test may run either."""
+    nominal, _, train, _ = small
+    ms = train.subset(range(20))
+    vm, comp = (calibrate(nominal, ms, FIT_SMALL, cv=False, max_nfev=3, compiled=c)
+                for c in (False, True))
+    assert vm.nfev == comp.nfev == 3 and list(vm.values) == list(comp.values)
+    assert vm.rmse_after.position < 0.5 * vm.rmse_before.position     # it fitted
+    assert comp.rmse_after.position == pytest.approx(vm.rmse_after.position, rel=1e-9)
+    for name, v in vm.values.items():
+        assert comp.values[name] == pytest.approx(v, rel=1e-9, abs=1e-12), name
+        assert comp.std_errors[name] == pytest.approx(vm.std_errors[name], rel=1e-6), name
 
 
 def test_the_fit_recovers_the_truth_within_its_standard_errors(fitted):
