@@ -7,6 +7,7 @@ over 600 lines, or a private name imported from another module.
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -67,20 +68,25 @@ def _unit(module):
     return module.split(".")[0]
 
 
-GRAPH = [(path, module, list(_imports(path, module, is_pkg)))
-         for path, module, is_pkg in _modules()]
+@functools.lru_cache(maxsize=None)
+def graph():
+    """(path, module, its imports) of every module of the package, parsed when a test first
+    asks (at import it cost every xdist worker's collection 1.7 s, and a collecting
+    subprocess as much)."""
+    return tuple((path, module, list(_imports(path, module, is_pkg)))
+                 for path, module, is_pkg in _modules())
 
 
 def test_the_library_never_imports_the_cli():
     bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
-           for path, module, imports in GRAPH if _unit(module) != "cli"
+           for path, module, imports in graph() if _unit(module) != "cli"
            for target, _, line in imports if _unit(target) == "cli"]
     assert not bad, "\n".join(bad)
 
 
 def test_no_private_names_across_modules():
     bad = []
-    for path, module, imports in GRAPH:
+    for path, module, imports in graph():
         for target, names, line in imports:
             if target == module:
                 continue
@@ -96,7 +102,7 @@ def test_no_private_names_across_modules():
 
 def _package_edges():
     edges = {}
-    for path, module, imports in GRAPH:
+    for path, module, imports in graph():
         a = _unit(module)
         for target, _, line in imports:
             b = _unit(target)
@@ -156,7 +162,7 @@ def _layers():
 
 def test_the_drawing_lists_every_package_and_the_base():
     layers = _layers()
-    units = {_unit(m) for m in MODULES} - {"__init__"}
+    units = {_unit(m) for m in modules()} - {"__init__"}
     assert not units - set(layers), f"add to docs/architecture.md: {sorted(units - set(layers))}"
     assert not set(layers) - units, f"not in the package: {sorted(set(layers) - units)}"
     assert layers["cli"] == 0 and layers["errors"] == max(layers.values())
@@ -177,7 +183,7 @@ def test_the_inverse_core_sits_below_design_and_calibration():
     below = {"inverse": {"design", "calibration"}, "design": {"calibration"},
              "calibration": {"design"}}
     bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
-           for path, module, imports in GRAPH if _unit(module) in below
+           for path, module, imports in graph() if _unit(module) in below
            for target, _, line in imports if _unit(target) in below[_unit(module)]]
     assert not bad, "\n".join(bad)
     assert {"design", "calibration"} <= set(_package_edges()["cli"])
@@ -198,19 +204,22 @@ def test_no_module_of_a_package_is_named_by_a_prefix():
     assert not bad, "\n".join(bad)
 
 
-MODULES = {module for _, module, _ in GRAPH}
+@functools.lru_cache(maxsize=None)
+def modules():
+    """The dotted names of every module of the package."""
+    return frozenset(module for _, module, _ in graph())
 
 
 def _module_edges():
     """module -> {imported module: where}; ``from pkg import name`` is an arrow to the
     submodule ``pkg.name`` if there is one, else to ``pkg`` (its ``__init__``)."""
     edges = {}
-    for path, module, imports in GRAPH:
+    for path, module, imports in graph():
         for target, names, line in imports:
-            nodes = {f"{target}.{n}" if f"{target}.{n}" in MODULES else target
+            nodes = {f"{target}.{n}" if f"{target}.{n}" in modules() else target
                      for n in names} or {target}
             for node in nodes - {module}:
-                if node in MODULES:
+                if node in modules():
                     edges.setdefault(module, {}).setdefault(
                         node, f"{path.relative_to(PKG.parent)}:{line}")
     return edges
@@ -219,8 +228,8 @@ def _module_edges():
 def test_every_import_resolves_to_a_module_of_the_package():
     """The graph the cycle tests walk is complete: every import names a module."""
     bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
-           for path, module, imports in GRAPH for target, _, line in imports
-           if target not in MODULES]
+           for path, module, imports in graph() for target, _, line in imports
+           if target not in modules()]
     assert not bad, "\n".join(bad)
 
 
@@ -235,7 +244,7 @@ def test_no_cycle_between_modules():
 
 def test_no_module_over_600_lines():
     """One concept per module: none is longer than 600 lines."""
-    long = {str(path.relative_to(PKG.parent)): n for path, _, _ in GRAPH
+    long = {str(path.relative_to(PKG.parent)): n for path, _, _ in graph()
             if (n := len(path.read_text().splitlines())) > 600}
     assert not long, long
 
@@ -251,7 +260,7 @@ def test_the_cycle_finder_finds_a_cycle():
 
 def test_base_modules_import_only_base_modules():
     bad = [f"{path.relative_to(PKG.parent)}:{line} imports {target}"
-           for path, module, imports in GRAPH if module in BASE - {"__init__"}
+           for path, module, imports in graph() if module in BASE - {"__init__"}
            for target, _, line in imports if _unit(target) not in BASE]
     assert not bad, "\n".join(bad)
 
