@@ -43,7 +43,8 @@ MAX_SOURCE = 3_000_000
 #: runs in it, so it is worth optimising (the disk cache keys native code by the CPU).
 #: No contraction into fused multiply-adds: the residual rounds as on casadi's virtual
 #: machine, which matters where a solve sits at its rounding floor (a joint folded ~90°).
-NATIVE_FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
+#: No errno from the maths functions (never read): the SIMD lanes' square roots vectorise.
+NATIVE_FLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno")
 
 _POLL_S = 0.02          # a solve looks at a running build at most this often
 _log = logging.getLogger(__name__)
@@ -321,7 +322,7 @@ class AutoCompiler:
             if e.native:
                 from .compiler import compile_library
                 from .native import NativeNewton, library_parts
-                also, extra = library_parts(e.system_fn)
+                also, extra = library_parts(e.system_fn, forward=e.forward_fn)
                 lib = compile_library(e.system_fn, flags=e.flags, cache_dir=self.cache_dir,
                                       also=also, extra=extra)
                 e.newton = NativeNewton(e.system_fn, library=lib)

@@ -75,7 +75,8 @@ def main(argv=None) -> int:
                 also, extra = (), ""
                 if i == 0 and args.native:
                     from .native import library_parts
-                    also, extra = library_parts(fn)
+                    also, extra = library_parts(fn, forward=fns[1] if len(fns) > 1
+                                                else None)
                 report["libraries"].append(compile_library(fn, cache_dir=args.cache_dir,
                                                               flags=tuple(args.flags.split()),
                                                               also=also, extra=extra))

@@ -167,9 +167,44 @@ def _column_major_dense(rows, cols, n) -> bool:
             all(c == i // n for i, c in enumerate(cols)))
 
 
-def driver_source(system, res_fn, *, residual=0, jacobian=2) -> str:
+#: Largest system (casadi instructions of its full evaluation) whose library also gets the
+#: SIMD-lane Newton (:mod:`.lanes_driver`): the lanes roughly double the compile time
+#: (10 modules: 20 unknowns, 10,935 instructions, 4.7 s -> 12 s at -O3).
+LANES_MAX_INSTRUCTIONS = 30000
+
+
+def lanes_source(system, res_fn, forward, *, residual=0) -> str:
+    """The SIMD-lane Newton and forward map of ``system`` (:mod:`.lanes_driver`), or "" where
+    they do not apply (a sparse residual or Jacobian, an operation without a lane form, a
+    system above :data:`LANES_MAX_INSTRUCTIONS`, a forward map of other parameters)."""
+    from .lanes import PRELUDE, WIDTH, lane_source, lanes_apply
+    from .lanes_driver import LANES_DRIVER
+    nz, np_ = system.size1_in(0), system.size1_in(1)
+    if (forward is None or system.n_instructions() > LANES_MAX_INSTRUCTIONS or
+            system.sparsity_out(residual).nnz() != nz or forward.n_in() != 2 or
+            forward.size1_in(1) != np_ or
+            not all(lanes_apply(f) for f in (system, res_fn, forward))):
+        return ""
+    nnz = [forward.nnz_out(i) for i in range(forward.n_out())]
+    name = system.name()
+    head = (f"#define MTL_SYS mtl_sys\n#define MTL_RES mtl_res\n#define MTL_FWD mtl_fwd\n"
+            f"#define MTL_CHAIN {name}_lanes_chain\n"
+            f"#define MTL_FORWARD {name}_lanes_forward\n"
+            f"#define MTL_FQ {forward.size1_in(0)}\n#define MTL_FNOUT {forward.n_out()}\n"
+            f"#define MTL_NFO {sum(nnz)}\n"
+            f"#define MTL_FWD_NNZ {', '.join(map(str, nnz))}\n")
+    tail = (f"CASADI_SYMBOL_EXPORT casadi_int {name}_lanes_forward_size(void) "
+            f"{{ return MTL_NFO; }}\n")
+    return (PRELUDE % {"w": WIDTH} + lane_source(system, "mtl_sys") +
+            lane_source(res_fn, "mtl_res") + lane_source(forward, "mtl_fwd") + head +
+            LANES_DRIVER + tail)
+
+
+def driver_source(system, res_fn, *, residual=0, jacobian=2, forward=None) -> str:
     """The C driver for ``system`` and its residual Function ``res_fn`` (appended to their
-    generated source): sizes and the outputs' sparsity patterns are baked in."""
+    generated source): sizes and the outputs' sparsity patterns are baked in; with
+    ``forward`` (the structure's forward map), the SIMD-lane Newton and forward map too
+    where they apply (:func:`lanes_source`)."""
     name = system.name()
     nz, np_ = system.size1_in(0), system.size1_in(1)
     spF = system.sparsity_out(residual)
@@ -196,16 +231,20 @@ def driver_source(system, res_fn, *, residual=0, jacobian=2) -> str:
     arrays = (_c_array("mtd_f_row", rF) + _c_array("mtd_j_row", rJ) +
               _c_array("mtd_j_col", cJ) + _c_array("mtd_lin", lin) +
               _c_array("mtd_g_row", rG) + _c_array("mtd_g_col", cG))
-    return head + arrays + DRIVER
+    lanes = lanes_source(system, res_fn, forward, residual=residual) \
+        if _column_major_dense(rJ, cJ, nz) else ""
+    return head + arrays + DRIVER + lanes
 
 
-def library_parts(system, *, residual=0, jacobian=2):
+def library_parts(system, *, residual=0, jacobian=2, forward=None):
     """(extra Functions, appended C) of the native-Newton library of ``system``: its
     residual Function and the driver, for :func:`~modten_design.codegen.compile_library`
     (``also=``, ``extra=``).  The library also holds ``system`` itself, so the same file
-    serves :class:`~modten_design.codegen.CompiledFunction`."""
+    serves :class:`~modten_design.codegen.CompiledFunction`; with ``forward``, the lanes
+    (:func:`driver_source`)."""
     res_fn = residual_function(system, residual=residual)
-    return (res_fn,), driver_source(system, res_fn, residual=residual, jacobian=jacobian)
+    return (res_fn,), driver_source(system, res_fn, residual=residual, jacobian=jacobian,
+                                    forward=forward)
 
 
 class NativeNewton:
@@ -217,12 +256,13 @@ class NativeNewton:
     many.  Each instance owns its buffers: one per thread (:meth:`private`).
     """
 
-    def __init__(self, system, *, flags=("-O1",), cache_dir=None, library=None):
+    def __init__(self, system, *, flags=("-O1",), cache_dir=None, library=None,
+                 forward=None):
         import ctypes
 
         from .compiler import compile_library
         if library is None:
-            also, extra = library_parts(system)
+            also, extra = library_parts(system, forward=forward)
             library = compile_library(system, flags=flags, cache_dir=cache_dir, also=also,
                                       extra=extra)
         self.library = library
@@ -258,6 +298,20 @@ class NativeNewton:
         chain.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
         self._solve, self._batch, self._warm_batch = solve, batch, warm_batch
         self._chain_batch = chain
+        #: Whether the library holds the SIMD-lane Newton and forward map (:mod:`.lanes`);
+        #: ``lanes_forward_size``: the forward map's nonzeros a case.
+        self.lanes, self.lanes_forward_size = False, 0
+        if hasattr(lib, f"{name}_lanes_chain"):
+            lc = getattr(lib, f"{name}_lanes_chain")
+            lc.restype = ctypes.c_int
+            lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
+            lf = getattr(lib, f"{name}_lanes_forward")
+            lf.restype = None
+            lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
+            size = getattr(lib, f"{name}_lanes_forward_size")
+            size.restype, size.argtypes = ctypes.c_longlong, []
+            self._lanes_chain, self._lanes_forward = lc, lf
+            self.lanes, self.lanes_forward_size = True, int(size())
         size = getattr(lib, f"{name}_factor_size")     # absent in an older driver: rebuild
         size.restype, size.argtypes = ctypes.c_longlong, []
         #: Length of a kept-factor buffer of the warm driver (``MTD_WARM``).
@@ -335,30 +389,65 @@ class NativeNewton:
         case of a chain starts from the end of the one before it moved along that case's
         tangent, with a factor of its own.  The chains are split over ``threads`` (whole
         chains: the result does not depend on the thread count).  ``then(a, b)``: called
-        in the chain's thread after chain ``a:b`` is solved (work on it while another
-        chain is in C).  Returns as :meth:`solve_batch`; a case that fails keeps its
+        in the chain's thread after chain ``a:b`` is solved, with its rows of the result
+        ``Z[a:b]`` (work on it while another chain is in C).  Returns as :meth:`solve_batch`; a case that fails keeps its
         start."""
         from .parallel import run_parts, split, thread_count
         B = len(Z)
         chains = -(-B // CHAIN)
-        parts = split(chains, thread_count(threads, chains)) if B else []
+        parts = split(chains, min(chains, thread_count(threads, B))) if B else []
         ranges = [(a * CHAIN, min(B, b * CHAIN)) for a, b in parts]
         Z, P, info, status, _, twins = self._batch_buffers("solve_chain_batch", Z, P, 1)
         twins = self._twins(len(ranges))
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((max(len(ranges), 1), self.factor_size))
 
+        lanes = self.lanes
+
         def work(k, a, b):                      # one chain (pieces of CHAIN rows)
             t = twins[k]
-            factors[k] = 0.0                    # a chain starts afresh
-            t._chain_batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data, opt.ctypes.data,
-                           info[a:].ctypes.data, status[a:].ctypes.data, t._ptr[4],
-                           t._ptr[5], factors[k].ctypes.data)
+            if lanes:                           # its stretches side by side in SIMD lanes
+                if t._lanes_chain(b - a, Z[a:].ctypes.data, P[a:].ctypes.data,
+                                  opt.ctypes.data, info[a:].ctypes.data,
+                                  status[a:].ctypes.data, t._ptr[4], t._ptr[5]):
+                    raise MemoryError("no memory for the lanes' state")
+            else:
+                factors[k] = 0.0                # a chain starts afresh
+                t._chain_batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data,
+                               opt.ctypes.data, info[a:].ctypes.data,
+                               status[a:].ctypes.data, t._ptr[4], t._ptr[5],
+                               factors[k].ctypes.data)
             if then is not None:
-                then(a, b)
+                then(a, b, Z[a:b])
         run_parts(work, ranges, step=CHAIN)
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
+
+    def forward_batch(self, Q, P, threads=1, out=None):
+        """The structure's forward map (the one its library was built with, see
+        :func:`lanes_source`) at every row of ``Q`` (B, nq) and ``P`` (B, np), in SIMD
+        lanes: (B, :attr:`lanes_forward_size`), per case its outputs' nonzeros one output
+        after another.  Only where :attr:`lanes`."""
+        from .parallel import run_parts, split, thread_count
+        if not self.lanes:
+            raise ValueError("this library has no lane forward map")
+        Q = np.ascontiguousarray(Q, dtype=float)
+        P = np.ascontiguousarray(P, dtype=float)
+        B = len(Q)
+        if out is None:
+            out = np.empty((B, self.lanes_forward_size))
+        if P.shape != (B, self.np) or Q.ndim != 2 or out.shape != (B, self.lanes_forward_size) \
+                or not out.flags.c_contiguous:
+            raise ValueError(f"forward_batch needs Q (B, nq), P ({B}, {self.np}) and a "
+                             f"C-ordered out ({B}, {self.lanes_forward_size}), got {Q.shape}, "
+                             f"{P.shape} and {out.shape}")
+        ranges = split(B, thread_count(threads, B)) if B else []
+
+        def work(k, a, b):
+            self._lanes_forward(b - a, Q[a:].ctypes.data, P[a:].ctypes.data,
+                                out[a:].ctypes.data)
+        run_parts(work, ranges, step=BATCH_STEP)
+        return out
 
     def warm(self, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3,
              block=1, bound=math.inf) -> "WarmNewton":

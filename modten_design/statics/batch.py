@@ -37,132 +37,16 @@ import numpy as np
 
 from ..codegen.parallel import thread_twin
 from ..errors import ConvergenceError, ParameterError
-from ..units import MM
+from .chainpath import LaneForward, solve_chains
 from .loads import Loads
-from .pathorder import hilbert_order
+from .shapebatch import STATUS_CODES, ShapeBatch
 from .lockstep import (BATCH_FLAGS, CHUNK, MAX_LOCKSTEP_ITER, SMALL_CHUNK, FusedNewton,
                        Lockstep, Mapped, affine_starts, fused_step, residual_only,
                        seed_waves, solve_lockstep)
 
 __all__ = ["ShapeBatch", "solve_shapes"]
 
-CONVERGED, NOT_CONVERGED, UNPHYSICAL = 0, 1, 2
-_STATUS = {CONVERGED: "converged", NOT_CONVERGED: "no equilibrium found",
-           UNPHYSICAL: "only an unphysical equilibrium (a tendon no longer bends its joint "
-                       "toward its own side)"}
-
-
-class ShapeBatch:
-    """Equilibrium shapes of many load cases, as arrays (SI, radians; case index first).
-
-    Attributes
-    ----------
-    theta, lam, twist : (B, n) rad
-        Per joint azimuth θ, colatitude λ (the ModTen convention) and twist.
-    tip : (B, 3) m
-        Centre of the last segment's top face.
-    tops, pivots : (B, n, 3) m
-        Top-face centres of the segments, joint pivots.
-    frames : (B, n, 4, 4)
-        Each segment's lower-face frame in the base frame.
-    tensions : (B, m) N
-        Every tendon's tension (given, or found for pulled tendons), columns in
-        ``tendon_names`` order.
-    converged : (B,) bool
-    status : (B,) int
-        0 converged, 1 no equilibrium found, 2 only an unphysical equilibrium; see
-        :meth:`message`.
-    residual : (B,) float
-        Max-norm of the final residual (N·m, N).
-    nit : (B,) int
-        Newton iterations of each case (chord steps on one factorisation included).
-    state : (B, nz)
-        The solver's unknowns (for warm starts of ``solve_shape`` through ``q0``).
-    planar : bool
-    loads : tuple
-        The cases as given.
-    solved_alone : (B,) bool
-        Cases the lockstep Newton left to ``solve_shape``.
-    """
-
-    def __init__(self, *, robot_name, tendon_names, theta, lam, twist, tip, tops, pivots,
-                 frames, tensions, converged, status, residual, nit, state, planar, loads,
-                 solved_alone, compiled):
-        self.robot_name, self.tendon_names = robot_name, tuple(tendon_names)
-        self.theta, self.lam, self.twist = theta, lam, twist
-        self.tip, self.tops, self.pivots = tip, tops, pivots
-        self._frame_parts, self._frames = frames, None
-        self.tensions = tensions
-        self.converged, self.status, self.residual, self.nit = converged, status, residual, nit
-        self.state, self.planar, self._loads = state, planar, loads
-        self.solved_alone, self.compiled = solved_alone, compiled
-
-    @property
-    def frames(self) -> np.ndarray:
-        """(B, n, 4, 4): each segment's lower-face frame (made on first use)."""
-        if self._frames is None:
-            R, lower = self._frame_parts()
-            B, n = lower.shape[:2]
-            f = np.zeros((B, n, 4, 4))
-            f[:, :, :3, :3] = R
-            f[:, :, :3, 3] = lower
-            f[:, :, 3, 3] = 1.0
-            self._frames = f
-        return self._frames
-
-    @property
-    def loads(self) -> tuple:
-        """The cases as given (an array's rows, made on first use)."""
-        if isinstance(self._loads, np.ndarray):
-            self._loads = tuple(self._loads)
-        return self._loads
-
-    @property
-    def success(self) -> bool:
-        """Every case converged."""
-        return bool(self.converged.all())
-
-    def __len__(self) -> int:
-        return len(self.converged)
-
-    @property
-    def n_modules(self) -> int:
-        return self.theta.shape[1]
-
-    def message(self, i) -> str:
-        """What became of case ``i`` (0-based index into the batch)."""
-        return _STATUS[int(self.status[i])]
-
-    def tension(self, name) -> np.ndarray:
-        """Tension of tendon ``name`` in every case, N ``(B,)``."""
-        if name not in self.tendon_names:
-            raise ParameterError(f"unknown tendon {name!r}; the robot has "
-                                 f"{', '.join(self.tendon_names)}")
-        return self.tensions[:, self.tendon_names.index(name)]
-
-    def points(self, module=None) -> np.ndarray:
-        """Top-face centre of ``module`` (1-based; None: the tip) in every case, m (B, 3)."""
-        if module is None:
-            return self.tip
-        if isinstance(module, bool) or not isinstance(module, (int, np.integer)) or \
-                not 1 <= module <= self.n_modules:
-            raise ParameterError(f"module must be an integer in 1...{self.n_modules}, got "
-                                 f"{module!r}")
-        return self.tops[:, module - 1]
-
-    def __repr__(self) -> str:
-        n, bad = len(self), int((~self.converged).sum())
-        ok = self.converged
-        span = ""
-        if ok.any():
-            lo, hi = self.tip[ok].min(axis=0) / MM, self.tip[ok].max(axis=0) / MM
-            span = ", tip " + " ".join(f"{a} {l:.1f}…{h:.1f}" for a, l, h in
-                                       zip("xyz", lo, hi)) + " mm"
-            span += f", max λ {np.degrees(self.lam[ok].max()):.1f}°"
-        return (f"ShapeBatch({self.robot_name!r}: {n} cases, {n - bad} converged"
-                f"{f', {bad} NOT converged' if bad else ''}, {self.n_modules} modules"
-                f"{', planar' if self.planar else ''}{span})")
-
+CONVERGED, NOT_CONVERGED, UNPHYSICAL = STATUS_CODES
 
 # =========================================================================== load cases
 def _case_arrays(robot, loads_batch, shared):
@@ -404,15 +288,18 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
     general = np.ones(B, bool)
+    flat = None                        # the lanes' forward map of every case, if made
     if native is not None and warm:    # the whole Newton in C, along a path of cases
-        res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
-        _, fwd, is_compiled = evaluators(res_fn)
-        order = hilbert_order(X)
-        st, i_, r_, Zn = native.solve_chain_batch(np.zeros((B, nz)), P[order], tol,
-                                                  lock_iter, max_step, threads)
-        good = st == 0
-        Z[order], ok[order], its[order], res[order] = Zn, good, i_, r_
-        general[order] = ~good
+        fwd = LaneForward.of(native, model.forward)
+        if fwd is None:
+            res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
+            _, fwd, _ = evaluators(res_fn)
+        is_compiled = True
+        st, its, res, Z, flat = solve_chains(native, X, P, tol, lock_iter, max_step,
+                                             threads, fwd if isinstance(fwd, LaneForward)
+                                             else None)
+        ok = st == 0
+        general = ~ok
     elif native is not None:           # the whole Newton in C, case after case
         res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
         _, fwd, is_compiled = evaluators(res_fn)
@@ -445,7 +332,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                 S[idx] = S_
     gen = np.nonzero(general)[0]
     if len(gen):                       # the general path: active sets, LU
-        kkt, fwd, is_compiled = evaluators(kkt_fn)
+        kkt, fwd_general, compiled_general = evaluators(kkt_fn)
+        if flat is None:               # (the lanes' forward map stays, if made)
+            fwd, is_compiled = fwd_general, compiled_general
         sys_ = Lockstep(kkt, nq, nz, sc, symmetric)
         if nd + nc:
             C0 = kkt(Z[gen], P[gen])[1][:, 0, :]
@@ -463,9 +352,14 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     status = np.where(ok, CONVERGED, NOT_CONVERGED)
     alone = np.zeros(B, bool)
     q = Z[:, :nq]
-    # the forward map in this thread: its blocks are short C calls between numpy copies,
-    # and threads taking turns at the interpreter lock made it slower, not faster
-    out = fwd(q, P, threads=threads)
+    if flat is not None:               # the lanes' forward map, again where Z moved
+        again = np.nonzero(general)[0]
+        if len(again):
+            flat[again] = fwd.flat(q[again], P[again])
+        out = fwd.unflatten(flat)
+    else:       # in this thread: its blocks are short C calls between numpy copies, and
+        # threads taking turns at the interpreter lock made it slower, not faster
+        out = fwd(q, P)
     turn = _named_out(fwd, out, "turn", B).transpose(0, 2, 1)     # (B, m, n)
     loaded = T > 0
     if nd:
@@ -498,7 +392,11 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                 Z[k] = s.state
                 shapes_alone[k] = s
                 status[k], res[k], its[k] = CONVERGED, s.residual, its[k] + s.iterations
-        if shapes_alone:
+        if shapes_alone and flat is not None:
+            again = np.array(sorted(shapes_alone))
+            flat[again] = fwd.flat(Z[again, :nq], P[again])
+            out = fwd.unflatten(flat)
+        elif shapes_alone:
             out = fwd(Z[:, :nq], P)
     converged = status == CONVERGED
     # arrays of the result
@@ -506,8 +404,6 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     pivots = _named_out(fwd, out, "pivots", B)           # (B, n, 3)
     tops = _named_out(fwd, out, "top", B)
     dirs = _named_out(fwd, out, "dirs", B)
-    theta = np.arctan2(dirs[..., 1], dirs[..., 0])
-    lam = np.arctan2(np.hypot(dirs[..., 0], dirs[..., 1]), dirs[..., 2])
     twist_a = _named_out(fwd, out, "twist", B).reshape(B, -1)[:, :n]
     tip = _named_out(fwd, out, "tip", B).reshape(B, 3)
     tensions = np.where(mask[None, :], 0.0, T)
@@ -515,20 +411,25 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         found = np.where(A[:, :nd], np.maximum(Z[:, nq:nq + nd], 0.0), 0.0)
         tensions[:, mask] = found
     bad = ~converged
-    for arr in (theta, lam, twist_a, tip, tops, pivots, tensions):
+    for arr in (dirs, twist_a, tip, tops, pivots, tensions):
         arr[bad] = np.nan
     q_final = Z[:, :nq].copy()
 
     def frames():
-        """(R (B, n, 3, 3), lower (B, n, 3)) from the full forward map (first use)."""
-        mf = reg.mapped(model.forward, CHUNK)
-        full = Mapped(auto.evaluators(mf, mf, compiled, weight=0, flags=BATCH_FLAGS)[1], mf)
-        fo = full(q_final, P)
-        lower = _named_out(full, fo, "lower", B)
+        """(R (B, n, 3, 3), lower (B, n, 3)) from the full forward map (first use; the
+        lanes' outputs already hold it)."""
+        if flat is not None:
+            full, fo = fwd, out
+        else:
+            mf = reg.mapped(model.forward, CHUNK)
+            full = Mapped(auto.evaluators(mf, mf, compiled, weight=0, flags=BATCH_FLAGS)[1],
+                          mf)
+            fo = full(q_final, P)
+        lower = _named_out(full, fo, "lower", B).copy()
         R = fo[full.fn.index_out("rot")].reshape(B, n, 3, 3).transpose(0, 1, 3, 2).copy()
         R[bad] = lower[bad] = np.nan
         return R, lower
-    return ShapeBatch(robot_name=robot.name, tendon_names=names, theta=theta, lam=lam,
+    return ShapeBatch(robot_name=robot.name, tendon_names=names, dirs=dirs,
                       twist=twist_a, tip=tip, tops=tops, pivots=pivots, frames=frames,
                       tensions=tensions, converged=converged, status=status, residual=res,
                       nit=its, state=Z, planar=is_planar, loads=cases if cases is not None

@@ -1,0 +1,253 @@
+"""The C text of the native Newton in SIMD lanes (:mod:`modten_design.codegen.lanes`):
+appended to a native library after the scalar driver (:mod:`.native_driver`, whose sizes,
+sparsity patterns and ``mtd_newton`` it uses) and the lane forms of the system
+(``MTL_SYS``), its residual Function (``MTL_RES``) and the forward map (``MTL_FWD``).
+
+``MTL_CHAIN`` solves a chain of alike cases as :data:`~.lanes.WIDTH` sub-chains side by side:
+lane l takes the l-th stretch of the chain, and each of its cases starts from the end of the
+one before it moved along that case's tangent, as in ``MTD_CHAIN_BATCH``.  A step of the
+lanes is one full evaluation of all of them, their Cholesky factors, the Newton step, then
+chord steps (residual evaluations) until every lane has converged, each lane masked out once
+it has; all of it vector arithmetic on the lanes' cases.  A lane whose case does not go
+(a Jacobian not positive definite, a chord step that does not cut ||F|| by 4, a residual
+not finite, the iteration limit) has that case solved by the scalar ``mtd_newton`` (damped
+Newton after the chord) from the same start, and carries on from its result.  ``MTL_FORWARD``
+evaluates the forward map of many cases, the lanes' width at a time.  Machinery only.
+"""
+
+__all__ = ["LANES_DRIVER"]
+
+LANES_DRIVER = r"""
+/* ---- modten_design native Newton in SIMD lanes (codegen/lanes_driver.py) ---- */
+#include <stdlib.h>
+#define MTL_NN (MTD_NZ * MTD_NZ)
+typedef struct {
+  mtlv z[MTD_NZ], zs[MTD_NZ], zt[MTD_NZ], s[MTD_NZ], p[MTD_NP], F[MTD_NZ], Ft[MTD_NZ],
+       G[MTD_NG + 1], Gt[MTD_NG + 1], J[MTD_NJ], A[MTL_NN], dinv[MTD_NZ],
+       Fk[MTD_NZ], Gk[MTD_NG + 1], pk[MTD_NP];
+  double As[MTL_NN], ds[MTD_NZ], Fs[MTD_NZ], Gs[MTD_NG + 1], zsc[MTD_NZ];
+} mtl_state;
+
+static mtlm mtl_all(void) { mtlm m = {0}; return m == 0; }
+static mtlv mtl_sum_sq(const mtlv* a) {
+  mtlv r = mtl_set(0.0); casadi_int i;
+  for (i = 0; i < MTD_NZ; ++i) r += a[i] * a[i];
+  return r;
+}
+static mtlv mtl_max_abs(const mtlv* a) {
+  mtlv r = mtl_set(0.0); casadi_int i;
+  for (i = 0; i < MTD_NZ; ++i) {      /* NaN wins, as in the scalar mtd_maxabs */
+    mtlv v = mtl_fabs(a[i]);
+    mtlm keep = v <= r;
+    r = (mtlv) (((mtlm) r & keep) | ((mtlm) v & ~keep));
+  }
+  return r;
+}
+static mtlv mtl_pick(mtlm m, mtlv a, mtlv b) {       /* m ? a : b, lane by lane */
+  return (mtlv) (((mtlm) a & m) | ((mtlm) b & ~m));
+}
+/* the upper triangle of A = (J + J^T)/2 (J column-major dense), its Cholesky factor
+   U (A[j*NZ + i], i >= j) with dinv the pivots' reciprocals; returns the lanes whose
+   pivots were all positive and finite */
+static mtlm mtl_factor(mtl_state* S) {
+  mtlv* A = S->A; const mtlv* J = S->J; casadi_int i, j, c;
+  mtlm ok = mtl_all();
+  for (j = 0; j < MTD_NZ; ++j)
+    for (i = j; i < MTD_NZ; ++i)
+      A[j * MTD_NZ + i] = 0.5 * J[i * MTD_NZ + j] + 0.5 * J[j * MTD_NZ + i];
+  for (j = 0; j < MTD_NZ; ++j) {
+    mtlv* rj = A + j * MTD_NZ;
+    mtlv sv = rj[j], d;
+    ok &= (sv > 0.0) & (sv < INFINITY);
+    sv = mtl_pick(ok, sv, mtl_set(1.0));          /* a failed lane: kept finite */
+    sv = mtl_sqrt(sv);
+    rj[j] = sv;
+    S->dinv[j] = d = 1.0 / sv;
+    for (c = j + 1; c < MTD_NZ; ++c) rj[c] *= d;
+    for (i = j + 1; i < MTD_NZ; ++i) {
+      mtlv u = rj[i]; mtlv* ri = A + i * MTD_NZ;
+      for (c = i; c < MTD_NZ; ++c) ri[c] -= u * rj[c];
+    }
+  }
+  return ok;
+}
+/* s = -(U^T U)^{-1} F in the lanes of m (0 elsewhere), bounded to max_step in max-norm */
+static void mtl_step(mtl_state* S, const mtlv* F, mtlv* s, mtlm m, double max_step) {
+  const mtlv* A = S->A; mtlv x[MTD_NZ], big; casadi_int i, k;
+  for (i = 0; i < MTD_NZ; ++i) {                 /* U^T y = -F */
+    mtlv v = -F[i];
+    for (k = 0; k < i; ++k) v -= A[k * MTD_NZ + i] * x[k];
+    x[i] = v * S->dinv[i];
+  }
+  for (i = MTD_NZ - 1; i >= 0; --i) {            /* U x = y */
+    mtlv v = x[i];
+    for (k = i + 1; k < MTD_NZ; ++k) v -= A[i * MTD_NZ + k] * x[k];
+    x[i] = v * S->dinv[i];
+  }
+  big = mtl_max_abs(x);
+  {
+    mtlv scale = mtl_pick(big > max_step, max_step / big, mtl_set(1.0));
+    for (i = 0; i < MTD_NZ; ++i) s[i] = mtl_keep(x[i] * scale, m);
+  }
+}
+static void mtl_eval_full(mtl_state* S) {
+  const double* arg[2]; double* res[MTD_NOUT];
+  casadi_int i;
+  for (i = 0; i < MTD_NOUT; ++i) res[i] = 0;
+  arg[0] = (const double*) S->z; arg[1] = (const double*) S->p;
+  res[MTD_IF] = (double*) S->F; res[MTD_IJ] = (double*) S->J;
+  MTL_SYS(arg, res);
+}
+static void mtl_eval_res(mtl_state* S) {
+  const double* arg[2]; double* res[2];
+  arg[0] = (const double*) S->zt; arg[1] = (const double*) S->p;
+  res[0] = (double*) S->Ft; res[1] = (double*) S->Gt;
+  MTL_RES(arg, res);
+}
+/* One chain of B cases (Z (B, NZ) row-major: row 0 the chain's start; P (B, NP)) as
+   MTL_W stretches side by side.  opt, info, status, iw, w as MTD_CHAIN_BATCH's. */
+CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_real* P,
+                                   const casadi_real* opt, casadi_real* info,
+                                   casadi_int* status, casadi_int* iw, casadi_real* w) {
+  mtl_state* S;
+  casadi_int first[MTL_W], len[MTL_W], step, longest = 0, i, j, l, nres[MTL_W];
+  double tol = opt[0], max_step = opt[2], refine = opt[3];
+  casadi_int max_iter = (casadi_int) opt[1];
+  double gate = MTD_NZ * tol * tol;
+  int okk[MTL_W];
+  if (posix_memalign((void**) &S, 64, sizeof(mtl_state))) return 1;
+  memset(S, 0, sizeof(mtl_state));
+  for (l = 0; l < MTL_W; ++l) {
+    first[l] = B * l / MTL_W; len[l] = B * (l + 1) / MTL_W - first[l];
+    if (len[l] > longest) longest = len[l];
+    okk[l] = 0;
+    for (i = 0; i < MTD_NZ; ++i)
+      S->z[i][l] = len[l] ? Z[first[l] * MTD_NZ + i] : 0.0;
+  }
+  for (step = 0; step < longest; ++step) {
+    casadi_int c[MTL_W], it = 0;
+    mtlm live, run, conv, fail, act, tangent;
+    mtlv phi, nf;
+    for (l = 0; l < MTL_W; ++l) {       /* each lane's case (a spent lane repeats its last) */
+      casadi_int cl = first[l] + (step < len[l] ? step : len[l] - 1);
+      int same = okk[l];
+      c[l] = len[l] ? cl : 0;
+      act[l] = len[l] > 0 && step < len[l] ? -1 : 0;
+      for (j = 0, i = 0; i < MTD_NP; ++i) {
+        double v = P[c[l] * MTD_NP + i];
+        if (j < MTD_NL && mtd_lin[j] == i) ++j;
+        else if (same && v != S->pk[i][l]) same = 0;
+        S->p[i][l] = v;
+      }
+      tangent[l] = same && act[l] ? -1 : 0;
+    }
+    /* the start: the lane's last end moved along its tangent (F + G dp, no evaluation) */
+    if (MTD_NL > 0) {
+      mtlv dp[MTD_NL + 1], Fp[MTD_NZ];
+      for (j = 0; j < MTD_NL; ++j)
+        dp[j] = mtl_keep(S->p[mtd_lin[j]] - S->pk[mtd_lin[j]], tangent);
+      for (i = 0; i < MTD_NZ; ++i) Fp[i] = S->Fk[i];
+      for (i = 0; i < MTD_NG; ++i) Fp[mtd_g_row[i]] += S->Gk[i] * dp[mtd_g_col[i]];
+      mtl_step(S, Fp, S->s, tangent, max_step);
+      for (i = 0; i < MTD_NZ; ++i) S->z[i] += S->s[i];
+    }
+    for (i = 0; i < MTD_NZ; ++i) S->zs[i] = S->z[i];
+    mtl_eval_full(S);
+    live = mtl_factor(S) & act;
+    phi = mtl_sum_sq(S->F);
+    nf = mtl_max_abs(S->F);
+    live &= phi < INFINITY;
+    conv = live & (phi <= gate) & (nf <= tol);     /* converged at its start: no G there */
+    run = live & ~conv;
+    fail = act & ~live;
+    for (l = 0; l < MTL_W; ++l) nres[l] = 0;
+    while (it < max_iter) {
+      mtlm any = run != 0, contract, acc, done;
+      int k = 0;
+      for (l = 0; l < MTL_W; ++l) k |= any[l] != 0;
+      if (!k) break;
+      mtl_step(S, S->F, S->s, run, max_step);
+      for (i = 0; i < MTD_NZ; ++i) S->zt[i] = S->z[i] + S->s[i];
+      mtl_eval_res(S);
+      for (l = 0; l < MTL_W; ++l) nres[l] += run[l] != 0;
+      {
+        mtlv phit = mtl_sum_sq(S->Ft);
+        contract = (phit <= 0.0625 * phi);
+        acc = run & contract;
+        fail |= run & ~contract;
+        for (i = 0; i < MTD_NZ; ++i) {
+          S->z[i] = mtl_pick(acc, S->zt[i], S->z[i]);
+          S->F[i] = mtl_pick(acc, S->Ft[i], S->F[i]);
+        }
+        for (i = 0; i < MTD_NG; ++i) S->G[i] = mtl_pick(acc, S->Gt[i], S->G[i]);
+        phi = mtl_pick(acc, phit, phi);
+        nf = mtl_max_abs(S->F);
+        done = acc & (phi <= refine * refine * gate) & (nf <= refine * tol);
+        run = acc & ~done;
+        conv |= done;
+      }
+      ++it;
+    }
+    fail |= run;                                    /* the iteration limit */
+    for (l = 0; l < MTL_W; ++l) {
+      casadi_real* zrow = Z + c[l] * MTD_NZ;
+      casadi_real* inf = info + 5 * c[l];
+      if (!act[l]) continue;
+      if (conv[l] && !fail[l]) {
+        for (i = 0; i < MTD_NZ; ++i) zrow[i] = S->z[i][l];
+        inf[0] = nres[l]; inf[1] = nf[l]; inf[2] = 1; inf[3] = nres[l]; inf[4] = 0;
+        status[c[l]] = 0;
+        okk[l] = nres[l] > 0;                       /* G known at z */
+        for (i = 0; i < MTD_NZ; ++i) S->Fk[i][l] = S->F[i][l];
+        for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->G[i][l];
+        for (i = 0; i < MTD_NP; ++i) S->pk[i][l] = S->p[i][l];
+      } else {                                      /* this case by the scalar Newton */
+        int kept = 0, g_ok = 0, st;
+        const casadi_real* prow = P + c[l] * MTD_NP;
+        for (i = 0; i < MTD_NZ; ++i) S->zsc[i] = S->zs[i][l];
+        st = mtd_newton(S->zsc, prow, opt, inf, iw, w, S->As, S->ds, &kept,
+                        refine * refine, refine, 1, MTD_NL ? S->Gs : 0, 0, S->Fs, &g_ok, 0);
+        inf[2] += 1; inf[3] += nres[l];             /* the lanes' evaluations too */
+        status[c[l]] = st;
+        okk[l] = st == 0 && g_ok && kept;
+        for (i = 0; i < MTD_NZ; ++i) {
+          double v = st == 0 ? S->zsc[i] : S->zs[i][l];
+          zrow[i] = v; S->z[i][l] = v;
+        }
+        if (okk[l]) {
+          for (i = 0; i < MTD_NZ; ++i) {
+            S->Fk[i][l] = S->Fs[i]; S->dinv[i][l] = S->ds[i];
+            for (j = i; j < MTD_NZ; ++j) S->A[i * MTD_NZ + j][l] = S->As[i * MTD_NZ + j];
+          }
+          for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->Gs[i];
+          for (i = 0; i < MTD_NP; ++i) S->pk[i][l] = prow[i];
+        }
+      }
+    }
+  }
+  free(S);
+  return 0;
+}
+/* The forward map of B cases: Q (B, MTL_FQ), P (B, MTD_NP) row-major -> out (B, MTL_NFO):
+   per case its outputs' nonzeros one output after another. */
+CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
+                                      const casadi_real* P, casadi_real* out) {
+  static const casadi_int nnz[] = {MTL_FWD_NNZ};
+  double q[MTL_FQ * MTL_W], p[MTD_NP * MTL_W], o[MTL_NFO * MTL_W];
+  double* res[MTL_FNOUT];
+  const double* arg[2];
+  casadi_int b, l, i, k, off;
+  for (k = 0, off = 0; k < MTL_FNOUT; off += nnz[k] * MTL_W, ++k) res[k] = o + off;
+  arg[0] = q; arg[1] = p;
+  for (b = 0; b < B; b += MTL_W) {
+    for (l = 0; l < MTL_W; ++l) {
+      casadi_int cl = b + l < B ? b + l : B - 1;
+      for (i = 0; i < MTL_FQ; ++i) q[i * MTL_W + l] = Q[cl * MTL_FQ + i];
+      for (i = 0; i < MTD_NP; ++i) p[i * MTL_W + l] = P[cl * MTD_NP + i];
+    }
+    MTL_FWD(arg, res);
+    for (l = 0; l < MTL_W && b + l < B; ++l)
+      for (i = 0; i < MTL_NFO; ++i) out[(b + l) * MTL_NFO + i] = o[i * MTL_W + l];
+  }
+}
+"""

@@ -1,0 +1,88 @@
+"""The batch's native path: independent load cases solved along a path, all in C.
+
+:func:`solve_chains` orders the cases on a Hilbert curve in load space
+(:mod:`.pathorder`) and hands them to the native Newton's chains
+(:meth:`~modten_design.codegen.native.NativeNewton.solve_chain_batch`: each case from the
+equilibrium of the one before it moved along that case's tangent; in SIMD lanes where the
+library has them), the forward map of each chain made in the chain's thread right after it
+(:class:`LaneForward`).  Part of :func:`~modten_design.statics.batch.solve_shapes`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .pathorder import hilbert_order
+
+__all__ = ["LaneForward", "solve_chains"]
+
+
+class LaneForward:
+    """The forward map in the native library's SIMD lanes, called as a
+    :class:`~modten_design.statics.lockstep.Mapped` is: per output a (B, cols, rows) array
+    (per case its columns); :meth:`flat` / :meth:`unflatten` for the lanes' own layout."""
+
+    def __init__(self, native, fn):
+        self.native, self.fn = native, fn
+        self.parts = []
+        for i in range(fn.n_out()):
+            sp = fn.sparsity_out(i)
+            r, c = sp.get_triplet()
+            dense = sp.nnz() == sp.size1() * sp.size2()
+            self.parts.append((sp.size1(), sp.size2(), sp.nnz(), None if dense else
+                               (np.asarray(c), np.asarray(r))))
+
+    @classmethod
+    def of(cls, native, fn):
+        """The lane forward map of ``native``'s library if it was built with ``fn`` (kept
+        on the evaluator), else None."""
+        kept = getattr(native, "_lane_forward", None)
+        if kept is not None and kept.fn is fn:
+            return kept
+        if not native.lanes or sum(fn.nnz_out(i) for i in range(fn.n_out())) != \
+                native.lanes_forward_size:
+            return None
+        native._lane_forward = lf = cls(native, fn)
+        return lf
+
+    def flat(self, q, P, threads=1, out=None):
+        """(B, nonzeros) at the rows of ``q``, ``P`` (into ``out`` if given)."""
+        return self.native.forward_batch(q, P, threads, out=out)
+
+    def unflatten(self, flat):
+        """Per output a (B, cols, rows) view of ``flat``."""
+        B, off, outs = len(flat), 0, []
+        for rows, cols, nnz, where in self.parts:
+            block = flat[:, off:off + nnz]
+            off += nnz
+            if where is None:           # column-major nonzeros: the columns in a row
+                outs.append(block.reshape(B, cols, rows))
+            else:
+                d = np.zeros((B, cols, rows))
+                d[:, where[0], where[1]] = block
+                outs.append(d)
+        return outs
+
+    def __call__(self, q, P, threads=1):
+        return self.unflatten(self.flat(q, P, threads))
+
+
+def solve_chains(native, X, P, tol, max_iter, max_step, threads, forward=None):
+    """The cases (loads ``X`` (B, d) scaled, parameters ``P`` (B, np)) along their Hilbert
+    order by ``native``'s chains from straight: (status, iterations, residual, Z, flat
+    forward map or None), in the cases' own order.  ``forward``: a :class:`LaneForward`,
+    evaluated for each chain in its thread as soon as it is solved."""
+    B = len(P)
+    order = hilbert_order(X)
+    Po = P[order]
+    flat = None if forward is None else np.empty((B, native.lanes_forward_size))
+    nq = None if forward is None else forward.fn.size1_in(0)
+
+    def then(a, b, Z):
+        forward.flat(Z[:, :nq], Po[a:b], out=flat[a:b])
+    st, its, res, Zo = native.solve_chain_batch(np.zeros((B, native.nz)), Po, tol, max_iter,
+                                                max_step, threads,
+                                                then=None if forward is None else then)
+    inverse = np.empty(B, dtype=np.intp)
+    inverse[order] = np.arange(B)
+    return (st[inverse], its[inverse], res[inverse], Zo[inverse],
+            None if flat is None else flat[inverse])

@@ -1,0 +1,178 @@
+"""SIMD lanes (modten_design.codegen.lanes, lanes_driver): an SX Function evaluated on four
+cases at once gives each lane what casadi gives for that case (bit for bit where the same
+IEEE operations run; sine and cosine within a few ulp where glibc's vector maths is used),
+and the lanes' Newton along chains finds the equilibria of the scalar driver and of casadi's
+virtual machine, handing a case it cannot finish to the scalar Newton."""
+import ctypes
+import math
+import os
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from modten_design.codegen import auto
+from modten_design.codegen import lanes as L
+from modten_design.codegen import native as N
+from modten_design.codegen.compiler import compile_library
+from modten_design.robot import JointSpec, Module, Robot, SegmentSpec, Tendon
+from modten_design.statics import solve_shape, solve_shapes
+from modten_design.statics.pathorder import hilbert_order
+
+pytestmark = pytest.mark.skipif(shutil.which(os.environ.get("CC") or "gcc") is None,
+                                reason="no C compiler")
+W = L.WIDTH
+
+
+@pytest.fixture(scope="module")
+def cache():
+    from modten_design.codegen import default_codegen_dir
+    folder = default_codegen_dir()
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    prev = auto.configure(reset=True, cache_dir=str(folder))
+    yield str(folder)
+    auto.configure(reset=True, **prev)
+
+
+def every_operation():
+    """A Function using every operation the lanes know, guarded where its domain ends."""
+    x = ca.SX.sym("x", 3)
+    p = ca.SX.sym("p", 2)
+    a, b, c = x[0], x[1], x[2]
+    pos = a * a + 1.5
+    out = [a + b, a - b, a * b, a / (pos + b * b), -a, a ** 2, 2 * b, 1 / pos, ca.sqrt(pos),
+           ca.sin(a), ca.cos(b), ca.tan(0.3 * c), ca.exp(0.1 * a), ca.log(pos), ca.fabs(b),
+           ca.asin(0.5 * ca.tanh(a)), ca.acos(0.5 * ca.tanh(b)), ca.atan(c), ca.floor(a),
+           ca.ceil(b), ca.sign(c), ca.atan2(a, b), pos ** p[0], ca.fmin(a, b), ca.fmax(a, c),
+           ca.copysign(a, b), a < b, a <= b, a == b, a != c, ca.logic_not(a < b),
+           ca.logic_and(a < b, b < c), ca.logic_or(a < b, b < c),
+           ca.if_else(a < p[1], b, 0), ca.if_else(b < p[1], c * c, a),
+           ca.if_else(a < b, np.inf, -np.inf) * 0 + 1e300]
+    f = ca.Function("every", [x, p], [ca.vertcat(*out)])
+    return f, len(out)
+
+
+def lane_library(fn, cache):
+    """ctypes call of the lanes form of ``fn`` (one input list, one output)."""
+    src = (L.PRELUDE % {"w": W} + L.lane_source(fn, "lanes_every") +
+           "CASADI_SYMBOL_EXPORT void every_lanes(const double* const* a, double* const* r)"
+           " { lanes_every(a, r); }\n")
+    lib = ctypes.CDLL(compile_library(fn, flags=("-O3", "-march=native", "-ffp-contract=off",
+                                                 "-fno-math-errno"),
+                                      cache_dir=cache, extra=src))
+    call = lib.every_lanes
+    call.restype, call.argtypes = None, [ctypes.c_void_p, ctypes.c_void_p]
+    return call
+
+
+def test_every_operation_gives_each_lane_what_casadi_gives(cache, rng):
+    fn, n_out = every_operation()
+    assert L.lanes_apply(fn)
+    call = lane_library(fn, cache)
+    X = rng.normal(size=(W, 3)) * 2
+    X[1, 1] = X[1, 0]                              # equality in one lane
+    Pm = np.column_stack([rng.uniform(0.5, 2, W), rng.normal(size=W)])
+    xi = np.ascontiguousarray(X.T.ravel())         # lane-interleaved: entry j of lane l
+    pi = np.ascontiguousarray(Pm.T.ravel())        # at j * W + l
+    out = np.zeros(n_out * W)
+    args = (ctypes.c_void_p * 2)(xi.ctypes.data, pi.ctypes.data)
+    res = (ctypes.c_void_p * 1)(out.ctypes.data)
+    call(args, res)
+    got = out.reshape(n_out, W).T
+    want = np.array([np.asarray(fn(X[l], Pm[l])).ravel() for l in range(W)])
+    trig = [9, 10]                                 # sin, cos: the vector maths library
+    exact = [i for i in range(n_out) if i not in trig]
+    np.testing.assert_array_equal(got[:, exact], want[:, exact])
+    np.testing.assert_allclose(got[:, trig], want[:, trig], rtol=4e-16, atol=0)
+
+
+def test_an_operation_without_a_lane_form_is_refused():
+    x = ca.SX.sym("x")
+    f = ca.Function("f", [x], [ca.erf(x)])
+    assert not L.lanes_apply(f)
+    with pytest.raises(ValueError, match="no lane form"):
+        L.lane_source(f, "f_lanes")
+
+
+def make_robot(n, k=0.3):
+    m = Module(JointSpec(0.024, stiffness=k), SegmentSpec(0.035, 0.03, 0.016))
+    tendons = tuple(Tendon(f"T{j + 1}", 0.011, math.radians(a), n - 1)
+                    for j, a in enumerate((0, 90, 180, 270)))
+    return Robot("lanes", (m,) * n, tendons, gravity=(0.0, 2.0, 9.81))
+
+
+@pytest.fixture(scope="module")
+def chain_case(cache):
+    """A 5-module robot's native Newton with lanes, 300 cases along their Hilbert path."""
+    from modten_design.physics import build_model
+    robot = make_robot(5)
+    model = build_model(robot)
+    kkt = model.system((False,) * 4, False)["KKT"]
+    nn = N.NativeNewton(kkt, flags=auto.NATIVE_FLAGS, cache_dir=cache, forward=model.forward)
+    rng = np.random.default_rng(5)
+    T = np.column_stack([rng.uniform(0, 3, 300), rng.uniform(0, 3, 300), np.zeros(300),
+                         rng.uniform(0, 0.5, 300)])
+    T = T[hilbert_order(T)]
+    P = np.repeat(model.params(robot, gravity=robot.gravity)[None], len(T), 0)
+    P[:, model.layout["tension"]] = T
+    return robot, model, nn, T, P
+
+
+def test_lane_chains_find_the_scalar_chains_equilibria(chain_case):
+    robot, model, nn, T, P = chain_case
+    assert nn.lanes and nn.lanes_forward_size == sum(model.forward.nnz_out(i) for i in
+                                                      range(model.forward.n_out()))
+    Z0 = np.zeros((len(T), nn.nz))
+    out = {}
+    for lanes in (True, False):
+        nn.lanes = lanes
+        try:
+            st, its, res, Z = nn.solve_chain_batch(Z0, P, 1e-10, 25, 0.5, threads=1)
+        finally:
+            nn.lanes = True
+        assert (st == N.CONVERGED).all() and (res <= 1e-10).all()
+        out[lanes] = Z, nn.last_evaluations
+    np.testing.assert_allclose(out[True][0], out[False][0], rtol=0, atol=1e-11)
+    # a case costs one factorisation and a few residuals, in lanes as in the scalar chain
+    full, resid = out[True][1].mean(axis=0)
+    assert full == 1 and resid < 3
+    # and the lanes' forward map is casadi's
+    flat = nn.forward_batch(out[True][0], P)
+    for k in (0, 77, 299):
+        fo = model.forward(out[True][0][k], P[k])
+        want = np.concatenate([np.array(fo[i].nonzeros()) for i in range(len(fo))])
+        np.testing.assert_allclose(flat[k], want, rtol=1e-14, atol=1e-15)
+
+
+def test_thread_counts_change_nothing_and_tips_are_the_single_solves(chain_case):
+    robot, model, nn, T, P = chain_case
+    one = solve_shapes(robot, T, compiled=True, threads=1)
+    two = solve_shapes(robot, T, compiled=True, threads=2)
+    assert one.success and two.success
+    np.testing.assert_array_equal(one.state, two.state)
+    np.testing.assert_array_equal(one.tip, two.tip)
+    for k in range(0, len(T), 41):
+        s = solve_shape(robot, tensions=dict(zip(robot.tendon_names, T[k])), compiled=False,
+                        tol=1e-13)
+        assert np.abs(s.tip - one.tip[k]).max() < 1e-10
+        np.testing.assert_allclose(one.frames[k], s.frames, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(one.lam[k], s.lam, rtol=0, atol=1e-9)
+
+
+def test_a_case_the_lanes_cannot_finish_goes_to_the_scalar_newton(chain_case):
+    # one case far beyond what the joints hold, in the middle of a lane's stretch: it
+    # fails alone (the scalar Newton tried it), its neighbours converge as before
+    robot, model, nn, T, P = chain_case
+    Pb = P.copy()
+    k = 40
+    Pb[k, model.layout["tension"]] = [400.0, 0, 0, 0]
+    Pb[k + 100, model.layout["tension"]] *= 1.5      # a long step: still converges
+    st, its, res, Z = nn.solve_chain_batch(np.zeros((len(T), nn.nz)), Pb, 1e-10, 25, 0.5)
+    assert st[k] != N.CONVERGED
+    assert (np.delete(st, k) == N.CONVERGED).all()
+    ev = nn.last_evaluations
+    assert ev[k, 0] > 1                               # the scalar Newton's own evaluations
+    ref = solve_shapes(robot, T[k + 1:k + 2], compiled=False)
+    np.testing.assert_allclose(Z[k + 1, :model.q_size], ref.state[0, :model.q_size],
+                               rtol=0, atol=1e-9)
