@@ -4,18 +4,18 @@ Run:  python benchmarks/bench_batch.py [--quick] [--cases 1000]
 Prints a table and writes benchmarks/results/batch.json.
 
 1,000 independent 3D cases of the 10-module example robot (T1, T2 uniform in 0...4 N,
-seeded): ``solve_shapes`` on the compiled library (the loop over cases in C: the native
-Newton's batch entry, cases split over 1 and over 2 threads), beside the previous paths
+seeded): ``solve_shapes`` on the compiled library (the loop over cases in C: the cases
+ordered along a Hilbert curve, chains of 512 solved in SIMD lanes, split over 1 and over 2
+threads), beside the previous paths
 for the same cases (``solve_shape`` one case after another, warm from the previous;
 the hot path ``EquilibriumModel.solve``, warm) and MuJoCo's static Newton per case on the
 same MJCF (twist model: ball joints), cold and warm, all in this run; wall and CPU per case.
 Every batch tip is compared with a single ``solve_shape`` of the same case.
 
-Then where a case's time goes: the C share of the batch (the native Newton's batch calls,
-timed around them), its evaluations a case (full: F and the Jacobian; residual), each
-evaluation's cost timed in C on the same library (harness.c_split) and the floor they make:
-a case needs at least one full evaluation (its own factor) and one residual (the
-converged check), plus its factorisation.
+Then where a case's time goes: the C share of the batch (the native Newton's chains and the
+forward map, timed around their calls), its evaluations a case (full: F and the Jacobian;
+residual), and what those evaluations cost one case at a time (timed in C on the same
+library, harness.c_split) beside the SIMD lanes that do four cases at once.
 
 Goals: <= 3 us a case on 2 cores; tips identical to single solves (within 1e-10 m).
 """
@@ -44,26 +44,36 @@ def per_case(fn, n, repeat):
 
 
 def c_share(robot, T, kw):
-    """(C CPU µs a case, full evaluations a case, residual evaluations a case) of one
-    single-thread ``solve_shapes`` on the cases ``T``: its native batch calls timed (CPU
-    time: on one thread, the C's)."""
+    """(C CPU µs a case of the Newton, of the forward map, full evaluations a case,
+    residual evaluations a case, whether in SIMD lanes) of one single-thread
+    ``solve_shapes`` on the cases ``T``: its native chain and forward calls timed (CPU time:
+    on one thread, the C's)."""
     from modten_design.codegen.native import NativeNewton
-    real = NativeNewton.solve_batch
-    acc = {"s": 0.0, "ev": np.zeros(2)}
+    real_chain, real_fwd = NativeNewton.solve_chain_batch, NativeNewton.forward_batch
+    acc = {"chain": 0.0, "fwd": 0.0, "ev": np.zeros(2), "lanes": False}
 
-    def timed(self, *a, **k):
+    def chain(self, *a, **k):
         t = time.process_time()
-        out = real(self, *a, **k)
-        acc["s"] += time.process_time() - t
+        out = real_chain(self, *a, **k)
+        acc["chain"] += time.process_time() - t
         acc["ev"] += self.last_evaluations.sum(axis=0)
+        acc["lanes"] = self.lanes
         return out
-    NativeNewton.solve_batch = timed
+
+    def fwd(self, *a, **k):
+        t = time.process_time()
+        out = real_fwd(self, *a, **k)
+        acc["fwd"] += time.process_time() - t
+        return out
+    NativeNewton.solve_chain_batch, NativeNewton.forward_batch = chain, fwd
     try:
         solve_shapes(robot, T, compiled=True, threads=1, **kw)
     finally:
-        NativeNewton.solve_batch = real
+        NativeNewton.solve_chain_batch, NativeNewton.forward_batch = real_chain, real_fwd
     n = len(T)
-    return 1e6 * acc["s"] / n, acc["ev"][0] / n, acc["ev"][1] / n
+    # the forward map runs inside the chain call (in the chain's thread): taken out of it
+    return (1e6 * (acc["chain"] - acc["fwd"]) / n, 1e6 * acc["fwd"] / n, acc["ev"][0] / n,
+            acc["ev"][1] / n, acc["lanes"])
 
 
 def main(argv=None):
@@ -135,31 +145,26 @@ def main(argv=None):
                 f"{cores} cores; batch tips within {err:.1e} m of single solves)",
                 [("kind", "solver", ""), ("us", "wall us", ".2f"),
                  ("cpu_us", "CPU us", ".2f")], rows)
-        c_us, n_full, n_res = c_share(robot, T, kw)
+        c_us, f_us, n_full, n_res, lanes = c_share(robot, T, kw)
         sp = H.c_split(model, [H.LOADS.get(nm, 0.0) for nm in names])
-        share = {"c_us_per_case": c_us, "full_per_case": n_full, "residual_per_case": n_res,
-                 "python_us_per_case": rows[0]["cpu_us"] - c_us}
-        if sp is not None:
-            fac = sp["solve_other_us"] / (sp["solve_res"] + sp["solve_full"])  # per step
-            share.update(full_us=sp["full_us"], residual_us=sp["residual_us"],
-                         evaluations_us_per_case=n_full * sp["full_us"] +
-                         n_res * sp["residual_us"],
-                         floor_one_core_us=sp["full_us"] + sp["residual_us"] + 2 * fac)
-            share["floor_two_cores_us"] = share["floor_one_core_us"] / 2
+        share = {"c_newton_us_per_case": c_us, "c_forward_us_per_case": f_us,
+                 "lanes": lanes, "full_per_case": n_full, "residual_per_case": n_res,
+                 "python_us_per_case": rows[0]["cpu_us"] - c_us - f_us}
+        how = "in SIMD lanes, 4 cases at once" if lanes else "one case at a time"
         srows = [{"part": "solve_shapes, 1 thread (above)", "us": rows[0]["cpu_us"]},
-                 {"part": f"  in the native Newton's C ({n_full:.2f} full + {n_res:.2f} "
-                          "residual evaluations a case)", "us": c_us},
-                 {"part": "  Python around it (starts, forward map, checks, arrays)",
+                 {"part": f"  the native Newton's chains in C, {how} ({n_full:.2f} full + "
+                          f"{n_res:.2f} residual evaluations a case)", "us": c_us},
+                 {"part": f"  the forward map in C, {how}", "us": f_us},
+                 {"part": "  Python around them (order, arrays, checks)",
                   "us": share["python_us_per_case"]}]
         if sp is not None:
-            srows += [{"part": f"  the evaluations alone ({sp['full_us']:.2f} us full, "
-                               f"{sp['residual_us']:.2f} us residual, timed in C)",
-                       "us": share["evaluations_us_per_case"]},
-                      {"part": "floor a case, one core: 1 full + 1 residual evaluation, "
-                               "the factor and steps in proportion",
-                       "us": share["floor_one_core_us"]},
-                      {"part": "floor a case on 2 cores (perfect split, no Python)",
-                       "us": share["floor_two_cores_us"]}]
+            share.update(scalar_full_us=sp["full_us"], scalar_residual_us=sp["residual_us"],
+                         scalar_evaluations_us_per_case=n_full * sp["full_us"] +
+                         n_res * sp["residual_us"])
+            srows.append({"part": f"  (the same evaluations one case at a time: "
+                                  f"{sp['full_us']:.2f} us full, {sp['residual_us']:.2f} us "
+                                  "residual, timed in C)",
+                          "us": share["scalar_evaluations_us_per_case"]})
         H.table(f"where a batch case's time goes, {tag} model (CPU us a case)",
                 [("part", "part", ""), ("us", "us", ".2f")], srows)
         res["models"][tag] = {"rows": rows, "max_tip_difference_to_single_m": err,

@@ -147,12 +147,17 @@ def test_lane_chains_find_the_scalar_chains_equilibria(chain_case):
 
 def test_thread_counts_change_nothing_and_tips_are_the_single_solves(chain_case):
     robot, model, nn, T, P = chain_case
-    one = solve_shapes(robot, T, compiled=True, threads=1)
+    rng = np.random.default_rng(8)
+    n = 2 * N.CHAIN + 77
+    T = np.column_stack([rng.uniform(0, 3, n), rng.uniform(0, 3, n), np.zeros(n), np.zeros(n)])
+    one = solve_shapes(robot, T, compiled=True, threads=1)          # three chains
     two = solve_shapes(robot, T, compiled=True, threads=2)
-    assert one.success and two.success
-    np.testing.assert_array_equal(one.state, two.state)
-    np.testing.assert_array_equal(one.tip, two.tip)
-    for k in range(0, len(T), 41):
+    three = solve_shapes(robot, T, compiled=True, threads=3)
+    assert one.success and two.success and three.success
+    for other in (two, three):
+        np.testing.assert_array_equal(one.state, other.state)
+        np.testing.assert_array_equal(one.tip, other.tip)
+    for k in range(0, len(T), 97):
         s = solve_shape(robot, tensions=dict(zip(robot.tendon_names, T[k])), compiled=False,
                         tol=1e-13)
         assert np.abs(s.tip - one.tip[k]).max() < 1e-10

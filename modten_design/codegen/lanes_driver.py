@@ -104,11 +104,13 @@ static void mtl_eval_res(mtl_state* S) {
   res[0] = (double*) S->Ft; res[1] = (double*) S->Gt;
   MTL_RES(arg, res);
 }
-/* One chain of B cases (Z (B, NZ) row-major: row 0 the chain's start; P (B, NP)) as
-   MTL_W stretches side by side.  opt, info, status, iw, w as MTD_CHAIN_BATCH's. */
+/* One chain of B cases as MTL_W stretches side by side (Z, P row-major: each stretch
+   starts from its first case's row of Z).  opt, info, status, iw, w, rows as
+   MTD_CHAIN_BATCH's. */
 CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_real* P,
                                    const casadi_real* opt, casadi_real* info,
-                                   casadi_int* status, casadi_int* iw, casadi_real* w) {
+                                   casadi_int* status, casadi_int* iw, casadi_real* w,
+                                   const casadi_int* rows) {
   mtl_state* S;
   casadi_int first[MTL_W], len[MTL_W], step, longest = 0, i, j, l, nres[MTL_W];
   double tol = opt[0], max_step = opt[2], refine = opt[3];
@@ -122,7 +124,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
     if (len[l] > longest) longest = len[l];
     okk[l] = 0;
     for (i = 0; i < MTD_NZ; ++i)
-      S->z[i][l] = len[l] ? Z[first[l] * MTD_NZ + i] : 0.0;
+      S->z[i][l] = len[l] ? Z[MTD_ROW(first[l]) * MTD_NZ + i] : 0.0;
   }
   for (step = 0; step < longest; ++step) {
     casadi_int c[MTL_W], it = 0;
@@ -131,7 +133,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
     for (l = 0; l < MTL_W; ++l) {       /* each lane's case (a spent lane repeats its last) */
       casadi_int cl = first[l] + (step < len[l] ? step : len[l] - 1);
       int same = okk[l];
-      c[l] = len[l] ? cl : 0;
+      c[l] = MTD_ROW(len[l] ? cl : 0);
       act[l] = len[l] > 0 && step < len[l] ? -1 : 0;
       for (j = 0, i = 0; i < MTD_NP; ++i) {
         double v = P[c[l] * MTD_NP + i];
@@ -228,10 +230,12 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
   free(S);
   return 0;
 }
-/* The forward map of B cases: Q (B, MTL_FQ), P (B, MTD_NP) row-major -> out (B, MTL_NFO):
-   per case its outputs' nonzeros one output after another. */
+/* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out (., MTL_NFO):
+   per case its outputs' nonzeros one output after another; rows: the cases' row indices
+   (0: 0 ... B-1). */
 CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
-                                      const casadi_real* P, casadi_real* out) {
+                                      const casadi_real* P, casadi_real* out,
+                                      const casadi_int* rows) {
   static const casadi_int nnz[] = {MTL_FWD_NNZ};
   double q[MTL_FQ * MTL_W], p[MTD_NP * MTL_W], o[MTL_NFO * MTL_W];
   double* res[MTL_FNOUT];
@@ -241,13 +245,13 @@ CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
   arg[0] = q; arg[1] = p;
   for (b = 0; b < B; b += MTL_W) {
     for (l = 0; l < MTL_W; ++l) {
-      casadi_int cl = b + l < B ? b + l : B - 1;
+      casadi_int cl = MTD_ROW(b + l < B ? b + l : B - 1);
       for (i = 0; i < MTL_FQ; ++i) q[i * MTL_W + l] = Q[cl * MTL_FQ + i];
       for (i = 0; i < MTD_NP; ++i) p[i * MTL_W + l] = P[cl * MTD_NP + i];
     }
     MTL_FWD(arg, res);
     for (l = 0; l < MTL_W && b + l < B; ++l)
-      for (i = 0; i < MTL_NFO; ++i) out[(b + l) * MTL_NFO + i] = o[i * MTL_W + l];
+      for (i = 0; i < MTL_NFO; ++i) out[MTD_ROW(b + l) * MTL_NFO + i] = o[i * MTL_W + l];
   }
 }
 """

@@ -54,8 +54,9 @@ __all__ = ["CONVERGED", "ITERATION_LIMIT", "STALLED", "NOT_FINITE", "NOT_DEFINIT
 MAX_UNKNOWNS = 64
 #: Cases per C call of a batch (~5 ms at 10 µs a case): Ctrl-C is seen between two calls.
 BATCH_STEP = 512
-#: Cases of one chain of :meth:`NativeNewton.solve_chain_batch` (a cold start each: ~20 µs).
-CHAIN = 256
+#: Cases of one chain of :meth:`NativeNewton.solve_chain_batch`: it starts from straight (in
+#: lanes, each of its stretches: a cold start costs a few full evaluations).
+CHAIN = 512
 
 
 def chol_solve_sx(A, rhs):
@@ -295,7 +296,7 @@ class NativeNewton:
         warm_batch.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
         chain = getattr(lib, f"{name}_solve_chain_batch")
         chain.restype = None
-        chain.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
+        chain.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 9
         self._solve, self._batch, self._warm_batch = solve, batch, warm_batch
         self._chain_batch = chain
         #: Whether the library holds the SIMD-lane Newton and forward map (:mod:`.lanes`);
@@ -304,10 +305,10 @@ class NativeNewton:
         if hasattr(lib, f"{name}_lanes_chain"):
             lc = getattr(lib, f"{name}_lanes_chain")
             lc.restype = ctypes.c_int
-            lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
+            lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
             lf = getattr(lib, f"{name}_lanes_forward")
             lf.restype = None
-            lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
+            lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4
             size = getattr(lib, f"{name}_lanes_forward_size")
             size.restype, size.argtypes = ctypes.c_longlong, []
             self._lanes_chain, self._lanes_forward = lc, lf
@@ -383,17 +384,22 @@ class NativeNewton:
         return status, info[:, 0].astype(int), info[:, 1], Z
 
     def solve_chain_batch(self, Z, P, tol, max_iter, max_step, threads=1, refine=1e-3,
-                          then=None):
-        """The rows of ``P`` (B, np) as paths of alike cases (``MTD_CHAIN_BATCH``): chains
-        of :data:`CHAIN` consecutive rows, each from its first row of ``Z``; every later
-        case of a chain starts from the end of the one before it moved along that case's
-        tangent, with a factor of its own.  The chains are split over ``threads`` (whole
-        chains: the result does not depend on the thread count).  ``then(a, b)``: called
-        in the chain's thread after chain ``a:b`` is solved, with its rows of the result
-        ``Z[a:b]`` (work on it while another chain is in C).  Returns as :meth:`solve_batch`; a case that fails keeps its
-        start."""
+                          then=None, order=None):
+        """The cases (rows of ``P`` (B, np)) as paths of alike cases (``MTD_CHAIN_BATCH``,
+        in SIMD lanes where the library has them): ``order`` (default: as given) cut into
+        chains of :data:`CHAIN` cases, each from the row of ``Z`` of its first case; every
+        later case of a chain starts from the end of the one before it moved along that
+        case's tangent, with a factor of its own.  The chains are split over ``threads``
+        (whole chains: the result does not depend on the thread count).  ``then(rows, Z)``:
+        called in the chain's thread after the chain of cases ``rows`` is solved, with the
+        result array (work on it while another chain is in C).  Returns as :meth:`solve_batch`, rows in the
+        cases' own order; a case that fails keeps its start."""
         from .parallel import run_parts, split, thread_count
         B = len(Z)
+        order = np.arange(B, dtype=np.int64) if order is None else \
+            np.ascontiguousarray(order, dtype=np.int64)
+        if order.shape != (B,) or (B and (order.min() < 0 or order.max() >= B)):
+            raise ValueError(f"solve_chain_batch needs an order of {B} row indices")
         chains = -(-B // CHAIN)
         parts = split(chains, min(chains, thread_count(threads, B))) if B else []
         ranges = [(a * CHAIN, min(B, b * CHAIN)) for a, b in parts]
@@ -401,33 +407,31 @@ class NativeNewton:
         twins = self._twins(len(ranges))
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((max(len(ranges), 1), self.factor_size))
-
         lanes = self.lanes
+        base = [a.ctypes.data for a in (Z, P, opt, info, status)]
 
-        def work(k, a, b):                      # one chain (pieces of CHAIN rows)
+        def work(k, a, b):                      # one chain (pieces of CHAIN cases)
             t = twins[k]
+            rows = order[a:b]
             if lanes:                           # its stretches side by side in SIMD lanes
-                if t._lanes_chain(b - a, Z[a:].ctypes.data, P[a:].ctypes.data,
-                                  opt.ctypes.data, info[a:].ctypes.data,
-                                  status[a:].ctypes.data, t._ptr[4], t._ptr[5]):
+                if t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data):
                     raise MemoryError("no memory for the lanes' state")
             else:
                 factors[k] = 0.0                # a chain starts afresh
-                t._chain_batch(b - a, Z[a:].ctypes.data, P[a:].ctypes.data,
-                               opt.ctypes.data, info[a:].ctypes.data,
-                               status[a:].ctypes.data, t._ptr[4], t._ptr[5],
-                               factors[k].ctypes.data)
+                t._chain_batch(b - a, *base, t._ptr[4], t._ptr[5], factors[k].ctypes.data,
+                               rows.ctypes.data)
             if then is not None:
-                then(a, b, Z[a:b])
+                then(rows, Z)
         run_parts(work, ranges, step=CHAIN)
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 
-    def forward_batch(self, Q, P, threads=1, out=None):
+    def forward_batch(self, Q, P, threads=1, out=None, rows=None):
         """The structure's forward map (the one its library was built with, see
         :func:`lanes_source`) at every row of ``Q`` (B, nq) and ``P`` (B, np), in SIMD
         lanes: (B, :attr:`lanes_forward_size`), per case its outputs' nonzeros one output
-        after another.  Only where :attr:`lanes`."""
+        after another (into ``out`` if given; ``rows``: only those rows).  Only where
+        :attr:`lanes`."""
         from .parallel import run_parts, split, thread_count
         if not self.lanes:
             raise ValueError("this library has no lane forward map")
@@ -436,16 +440,19 @@ class NativeNewton:
         B = len(Q)
         if out is None:
             out = np.empty((B, self.lanes_forward_size))
-        if P.shape != (B, self.np) or Q.ndim != 2 or out.shape != (B, self.lanes_forward_size) \
-                or not out.flags.c_contiguous:
-            raise ValueError(f"forward_batch needs Q (B, nq), P ({B}, {self.np}) and a "
-                             f"C-ordered out ({B}, {self.lanes_forward_size}), got {Q.shape}, "
-                             f"{P.shape} and {out.shape}")
-        ranges = split(B, thread_count(threads, B)) if B else []
+        rows = np.arange(B, dtype=np.int64) if rows is None else \
+            np.ascontiguousarray(rows, dtype=np.int64)
+        if P.shape != (B, self.np) or Q.ndim != 2 or \
+                out.shape != (B, self.lanes_forward_size) or not out.flags.c_contiguous or \
+                (len(rows) and (rows.min() < 0 or rows.max() >= B)):
+            raise ValueError(f"forward_batch needs Q (B, nq), P ({B}, {self.np}), a "
+                             f"C-ordered out ({B}, {self.lanes_forward_size}) and rows in "
+                             f"0...{B - 1}, got {Q.shape}, {P.shape} and {out.shape}")
+        ranges = split(len(rows), thread_count(threads, len(rows))) if len(rows) else []
 
         def work(k, a, b):
-            self._lanes_forward(b - a, Q[a:].ctypes.data, P[a:].ctypes.data,
-                                out[a:].ctypes.data)
+            self._lanes_forward(b - a, Q.ctypes.data, P.ctypes.data, out.ctypes.data,
+                                rows[a:b].ctypes.data)
         run_parts(work, ranges, step=BATCH_STEP)
         return out
 

@@ -44,9 +44,10 @@ class LaneForward:
         native._lane_forward = lf = cls(native, fn)
         return lf
 
-    def flat(self, q, P, threads=1, out=None):
-        """(B, nonzeros) at the rows of ``q``, ``P`` (into ``out`` if given)."""
-        return self.native.forward_batch(q, P, threads, out=out)
+    def flat(self, q, P, threads=1, out=None, rows=None):
+        """(B, nonzeros) at the rows of ``q``, ``P`` (into ``out`` if given; ``rows``:
+        only those)."""
+        return self.native.forward_batch(q, P, threads, out=out, rows=rows)
 
     def unflatten(self, flat):
         """Per output a (B, cols, rows) view of ``flat``."""
@@ -69,20 +70,19 @@ class LaneForward:
 def solve_chains(native, X, P, tol, max_iter, max_step, threads, forward=None):
     """The cases (loads ``X`` (B, d) scaled, parameters ``P`` (B, np)) along their Hilbert
     order by ``native``'s chains from straight: (status, iterations, residual, Z, flat
-    forward map or None), in the cases' own order.  ``forward``: a :class:`LaneForward`,
-    evaluated for each chain in its thread as soon as it is solved."""
+    forward map or None), rows in the cases' own order.  ``forward``: a
+    :class:`LaneForward`, evaluated for each chain in its thread as soon as it is solved."""
     B = len(P)
     order = hilbert_order(X)
-    Po = P[order]
     flat = None if forward is None else np.empty((B, native.lanes_forward_size))
-    nq = None if forward is None else forward.fn.size1_in(0)
+    Z = np.zeros((B, native.nz))
+    if forward is None:
+        then = None
+    else:
+        nq = forward.fn.size1_in(0)
 
-    def then(a, b, Z):
-        forward.flat(Z[:, :nq], Po[a:b], out=flat[a:b])
-    st, its, res, Zo = native.solve_chain_batch(np.zeros((B, native.nz)), Po, tol, max_iter,
-                                                max_step, threads,
-                                                then=None if forward is None else then)
-    inverse = np.empty(B, dtype=np.intp)
-    inverse[order] = np.arange(B)
-    return (st[inverse], its[inverse], res[inverse], Zo[inverse],
-            None if flat is None else flat[inverse])
+        def then(rows, Zc):
+            forward.flat(Zc[:, :nq] if nq != native.nz else Zc, P, out=flat, rows=rows)
+    st, its, res, Zs = native.solve_chain_batch(Z, P, tol, max_iter, max_step, threads,
+                                                then=then, order=order)
+    return st, its, res, Zs, flat
