@@ -33,8 +33,17 @@ from ..errors import ConvergenceError
 __all__ = ["BatchProblem", "marker_key", "marker_offset", "residual_expressions", "pose_data",
            "pose_signature"]
 
-#: Poses per call of the mapped Functions.
+#: Poses per call of the mapped Functions: blocks of CHUNK; off the compiled library, one
+#: block of the first of SMALL_CHUNKS that holds a smaller group (a mapped Function evaluates
+#: every column, the padding too: six poses in a block of 64 cost casadi's virtual machine ten
+#: times their own; compiled, the padding is cheap and one library serves every group).
 CHUNK = 64
+SMALL_CHUNKS = (4, 16)
+
+
+def chunk_for(poses: int) -> int:
+    """The block size of a group of ``poses`` poses."""
+    return next((n for n in SMALL_CHUNKS if poses <= n), CHUNK)
 #: signature -> casadi Function (the same object for every problem of one structure, so
 #: that its compiled library is loaded once per process)
 _FUNCTIONS: dict = {}
@@ -65,8 +74,18 @@ def marker_offset(robot, marker) -> np.ndarray:
     return np.array([0.0, 0.0, robot.modules[marker.module].segment.length])
 
 
+#: id(Function) -> (the Function, its digest): a problem per CV fold asks again for the same
+#: Functions' digests, and serialising a 10-module system takes 50 ms
+_DIGESTS: dict = {}
+
+
 def _digest(fn) -> str:
-    return hashlib.sha256(fn.serialize().encode()).hexdigest()[:16]
+    hit = _DIGESTS.get(id(fn))
+    if hit is None or hit[0] is not fn:
+        if len(_DIGESTS) >= 64:
+            _DIGESTS.pop(next(iter(_DIGESTS)))
+        hit = _DIGESTS[id(fn)] = (fn, hashlib.sha256(fn.serialize().encode()).hexdigest()[:16])
+    return hit[1]
 
 
 def residual_expressions(model, robot, params, q, p, theta, data, markers, joints):
@@ -237,14 +256,15 @@ class BatchProblem:
         kkt = sysd["KKT"]
         nq, nd, nz = model.q_size, sysd["nd"], sysd["nz"]
         B = len(g.poses)
+        n = CHUNK if self.compiled is True else chunk_for(B)
         fwd = reg.mapped(model.forward, CHUNK)
-        kkt_m = reg.mapped(kkt, CHUNK)
+        kkt_m = reg.mapped(kkt, n)
         kc, _ = reg.evaluators(kkt_m, fwd, self.compiled, weight=B, flags=BATCH_FLAGS)
         P0 = self.P0[g.poses]
         kref = float(np.median(P0[0, model.layout["k_bend"]]))
         rt = [t.radius for j, t in enumerate(self.robot0.tendons) if g.mask[j]]
         sc = np.full(nd, kref / float(np.median(rt)) ** 2) if nd else np.zeros(0)
-        system = Lockstep(Mapped(kc, kkt_m, CHUNK), nq, nz, sc, False)
+        system = Lockstep(Mapped(kc, kkt_m, n), nq, nz, sc, False)
         nd_data = len(self.data[g.poses[0]])
         pm = self.pmap_fn
         sig = (tuple((p.group, p.index, p.members, p.target) for p in self.params),
@@ -267,12 +287,12 @@ class BatchProblem:
 
         sens = _shared(("sens", id(pm)) + sig, lambda: cached_function(
             ("calibration.sens",) + sig, build, cache_dir=reg.cache_dir, min_build_s=0.5))
-        sens_m = reg.mapped(sens, CHUNK)
+        sens_m = reg.mapped(sens, n)
         sc_call, _ = reg.evaluators(sens_m, fwd, self.compiled, weight=B, flags=BATCH_FLAGS)
-        pm_m = reg.mapped(pm, CHUNK)
+        pm_m = reg.mapped(pm, n)
         pm_call, _ = reg.evaluators(pm_m, fwd, self.compiled, weight=B, flags=BATCH_FLAGS)
-        hit = self._built[id(g)] = (system, Mapped(sc_call, sens_m, CHUNK),
-                                    Mapped(pm_call, pm_m, CHUNK), nq, nd, nz)
+        hit = self._built[id(g)] = (system, Mapped(sc_call, sens_m, n),
+                                    Mapped(pm_call, pm_m, n), nq, nd, nz)
         return hit
 
     # ----------------------------------------------------------------- evaluation
