@@ -44,6 +44,8 @@ SMALL_CHUNKS = (4, 16)
 def chunk_for(poses: int) -> int:
     """The block size of a group of ``poses`` poses."""
     return next((n for n in SMALL_CHUNKS if poses <= n), CHUNK)
+
+
 #: signature -> casadi Function (the same object for every problem of one structure, so
 #: that its compiled library is loaded once per process)
 _FUNCTIONS: dict = {}
