@@ -39,6 +39,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The parser main() uses, built on its first call: a process that calls main() many times
+#: (the test suite: about 900 calls) built it each time, 16 ms of 233 add_argument calls.
+#: Parsing keeps no state in it (argparse copies an appended list before it appends).
+_PARSER: list = []
+
+
+def _parser() -> argparse.ArgumentParser:
+    if not _PARSER:
+        _PARSER.append(build_parser())
+    return _PARSER[0]
+
+
 def _command_modules() -> list:
     """The subcommand modules of this package (``NAME.py`` or a package ``NAME/``; not
     ``_NAME``), sorted; read from the folder, not by pkgutil, which imports inspect (a
@@ -80,7 +92,7 @@ def main(argv=None) -> int:
     from ..files import OutputPlan
     from ..interrupts import Interrupted, handling_signals, interrupted
 
-    parser = build_parser()
+    parser = _parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
