@@ -121,8 +121,9 @@ def chain_case(cache):
 
 def test_lane_chains_find_the_scalar_chains_equilibria(chain_case):
     robot, model, nn, T, P = chain_case
-    assert nn.lanes and nn.lanes_forward_size == sum(model.forward.nnz_out(i) for i in
-                                                      range(model.forward.n_out()))
+    fo = model.forward
+    assert nn.lanes and nn.lanes_forward_nnz == tuple(fo.nnz_out(i) for i in range(fo.n_out()))
+    assert nn.lanes_forward_size == sum(nn.lanes_forward_nnz)
     Z0 = np.zeros((len(T), nn.nz))
     out = {}
     for lanes in (True, False):
@@ -143,6 +144,15 @@ def test_lane_chains_find_the_scalar_chains_equilibria(chain_case):
         fo = model.forward(out[True][0][k], P[k])
         want = np.concatenate([np.array(fo[i].nonzeros()) for i in range(len(fo))])
         np.testing.assert_allclose(flat[k], want, rtol=1e-14, atol=1e-15)
+    # some outputs only, some rows only: those rows get those outputs' nonzeros
+    pick = [i % 3 == 0 for i in range(len(nn.lanes_forward_nnz))]
+    rows = np.array([5, 2, 299, 17, 100])
+    part = np.full((len(T), sum(n for n, f in zip(nn.lanes_forward_nnz, pick) if f)), -1.0)
+    nn.forward_batch(out[True][0], P, out=part, rows=rows, want=pick)
+    cols = np.concatenate([np.arange(o, o + n) for o, n, f in zip(
+        np.cumsum((0,) + nn.lanes_forward_nnz[:-1]), nn.lanes_forward_nnz, pick) if f])
+    np.testing.assert_array_equal(part[rows], flat[rows][:, cols])
+    assert (np.delete(part, rows, axis=0) == -1).all()
 
 
 def test_thread_counts_change_nothing_and_tips_are_the_single_solves(chain_case):

@@ -64,10 +64,12 @@ static mtlm mtl_factor(mtl_state* S) {
     rj[j] = sv;
     S->dinv[j] = d = 1.0 / sv;
     for (c = j + 1; c < MTD_NZ; ++c) rj[c] *= d;
-    for (i = j + 1; i < MTD_NZ; ++i) {
-      mtlv u = rj[i]; mtlv* ri = A + i * MTD_NZ;
-      for (c = i; c < MTD_NZ; ++c) ri[c] -= u * rj[c];
+    for (i = j + 1; i + 1 < MTD_NZ; i += 2) {     /* two rows a pass: rj read once */
+      mtlv u0 = rj[i], u1 = rj[i + 1]; mtlv *r0 = A + i * MTD_NZ, *r1 = r0 + MTD_NZ;
+      r0[i] -= u0 * rj[i];
+      for (c = i + 1; c < MTD_NZ; ++c) { mtlv v = rj[c]; r0[c] -= u0 * v; r1[c] -= u1 * v; }
     }
+    if (i < MTD_NZ) A[i * MTD_NZ + i] -= rj[i] * rj[i];
   }
   return ok;
 }
@@ -89,6 +91,22 @@ static void mtl_step(mtl_state* S, const mtlv* F, mtlv* s, mtlm m, double max_st
     mtlv scale = mtl_pick(big > max_step, max_step / big, mtl_set(1.0));
     for (i = 0; i < MTD_NZ; ++i) s[i] = mtl_keep(x[i] * scale, m);
   }
+}
+/* lane l of the lane-interleaved p := row (MTD_NP entries), given the row put there last
+   (prev, or 0): where the two differ only in mtd_lin, only those entries are written and
+   1 is returned (a chain's cases usually differ in their tensions alone) */
+static int mtl_put_p(mtlv* p, int l, const casadi_real* row, const casadi_real* prev) {
+  casadi_int i;
+  long long diff = prev == 0;
+  if (prev) {
+    for (i = 0; i < MTD_NP; ++i) diff |= (long long) (row[i] != prev[i]) & mtl_not_lin[i];
+  }
+  if (diff) {
+    for (i = 0; i < MTD_NP; ++i) p[i][l] = row[i];
+    return 0;
+  }
+  for (i = 0; i < MTD_NL; ++i) p[mtd_lin[i]][l] = row[mtd_lin[i]];
+  return 1;
 }
 static void mtl_eval_full(mtl_state* S) {
   const double* arg[2]; double* res[MTD_NOUT];
@@ -112,7 +130,8 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
                                    casadi_int* status, casadi_int* iw, casadi_real* w,
                                    const casadi_int* rows) {
   mtl_state* S;
-  casadi_int first[MTL_W], len[MTL_W], step, longest = 0, i, j, l, nres[MTL_W];
+  casadi_int first[MTL_W], len[MTL_W], prev[MTL_W], step, longest = 0, i, j, l,
+             nres[MTL_W];
   double tol = opt[0], max_step = opt[2], refine = opt[3];
   casadi_int max_iter = (casadi_int) opt[1];
   double gate = MTD_NZ * tol * tol;
@@ -132,16 +151,14 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
     mtlv phi, nf;
     for (l = 0; l < MTL_W; ++l) {       /* each lane's case (a spent lane repeats its last) */
       casadi_int cl = first[l] + (step < len[l] ? step : len[l] - 1);
-      int same = okk[l];
+      int same;
       c[l] = MTD_ROW(len[l] ? cl : 0);
       act[l] = len[l] > 0 && step < len[l] ? -1 : 0;
-      for (j = 0, i = 0; i < MTD_NP; ++i) {
-        double v = P[c[l] * MTD_NP + i];
-        if (j < MTD_NL && mtd_lin[j] == i) ++j;
-        else if (same && v != S->pk[i][l]) same = 0;
-        S->p[i][l] = v;
-      }
-      tangent[l] = same && act[l] ? -1 : 0;
+      /* okk: the case before converged with G, so its row is pk: the tangent applies where
+         this case differs from it in mtd_lin alone */
+      same = mtl_put_p(S->p, l, P + c[l] * MTD_NP, step ? P + prev[l] * MTD_NP : 0);
+      prev[l] = c[l];
+      tangent[l] = okk[l] && same && act[l] ? -1 : 0;
     }
     /* the start: the lane's last end moved along its tangent (F + G dp, no evaluation) */
     if (MTD_NL > 0) {
@@ -202,7 +219,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
         okk[l] = nres[l] > 0;                       /* G known at z */
         for (i = 0; i < MTD_NZ; ++i) S->Fk[i][l] = S->F[i][l];
         for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->G[i][l];
-        for (i = 0; i < MTD_NP; ++i) S->pk[i][l] = S->p[i][l];
+        for (i = 0; i < MTD_NL; ++i) S->pk[mtd_lin[i]][l] = S->p[mtd_lin[i]][l];
       } else {                                      /* this case by the scalar Newton */
         int kept = 0, g_ok = 0, st;
         const casadi_real* prow = P + c[l] * MTD_NP;
@@ -222,7 +239,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
             for (j = i; j < MTD_NZ; ++j) S->A[i * MTD_NZ + j][l] = S->As[i * MTD_NZ + j];
           }
           for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->Gs[i];
-          for (i = 0; i < MTD_NP; ++i) S->pk[i][l] = prow[i];
+          for (i = 0; i < MTD_NL; ++i) S->pk[mtd_lin[i]][l] = prow[mtd_lin[i]];
         }
       }
     }
@@ -230,28 +247,39 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
   free(S);
   return 0;
 }
-/* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out (., MTL_NFO):
-   per case its outputs' nonzeros one output after another; rows: the cases' row indices
-   (0: 0 ... B-1). */
+/* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out (., nw): per
+   case the nonzeros of the outputs flagged in want (0: all) one output after another (nw
+   of them); rows: the cases' row indices (0: 0 ... B-1). */
 CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
                                       const casadi_real* P, casadi_real* out,
-                                      const casadi_int* rows) {
+                                      const casadi_int* rows, const casadi_int* want) {
   static const casadi_int nnz[] = {MTL_FWD_NNZ};
-  double q[MTL_FQ * MTL_W], p[MTD_NP * MTL_W], o[MTL_NFO * MTL_W];
+  double q[MTL_FQ * MTL_W], o[MTL_NFO * MTL_W];
+  mtlv p[MTD_NP];
   double* res[MTL_FNOUT];
   const double* arg[2];
-  casadi_int b, l, i, k, off;
-  for (k = 0, off = 0; k < MTL_FNOUT; off += nnz[k] * MTL_W, ++k) res[k] = o + off;
-  arg[0] = q; arg[1] = p;
+  casadi_int b, l, i, k, off, nw = 0, prev[MTL_W];
+  for (k = 0, off = 0; k < MTL_FNOUT; off += nnz[k] * MTL_W, ++k) {
+    int on = !want || want[k];
+    res[k] = on ? o + off : 0;
+    nw += on ? nnz[k] : 0;
+  }
+  arg[0] = q; arg[1] = (const double*) p;
   for (b = 0; b < B; b += MTL_W) {
     for (l = 0; l < MTL_W; ++l) {
       casadi_int cl = MTD_ROW(b + l < B ? b + l : B - 1);
       for (i = 0; i < MTL_FQ; ++i) q[i * MTL_W + l] = Q[cl * MTL_FQ + i];
-      for (i = 0; i < MTD_NP; ++i) p[i * MTL_W + l] = P[cl * MTD_NP + i];
+      mtl_put_p(p, l, P + cl * MTD_NP, b ? P + prev[l] * MTD_NP : 0);
+      prev[l] = cl;
     }
     MTL_FWD(arg, res);
-    for (l = 0; l < MTL_W && b + l < B; ++l)
-      for (i = 0; i < MTL_NFO; ++i) out[MTD_ROW(b + l) * MTL_NFO + i] = o[i * MTL_W + l];
+    for (l = 0; l < MTL_W && b + l < B; ++l) {
+      casadi_real* row = out + MTD_ROW(b + l) * nw;
+      for (k = 0; k < MTL_FNOUT; ++k) {
+        const double* ok = res[k];
+        if (ok) for (i = 0; i < nnz[k]; ++i) *row++ = ok[i * MTL_W + l];
+      }
+    }
   }
 }
 """

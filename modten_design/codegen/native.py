@@ -188,14 +188,21 @@ def lanes_source(system, res_fn, forward, *, residual=0) -> str:
         return ""
     nnz = [forward.nnz_out(i) for i in range(forward.n_out())]
     name = system.name()
+    lin = set(linear_of(res_fn))
+    not_lin = ", ".join("0" if i in lin else "-1" for i in range(np_))
     head = (f"#define MTL_SYS mtl_sys\n#define MTL_RES mtl_res\n#define MTL_FWD mtl_fwd\n"
             f"#define MTL_CHAIN {name}_lanes_chain\n"
             f"#define MTL_FORWARD {name}_lanes_forward\n"
             f"#define MTL_FQ {forward.size1_in(0)}\n#define MTL_FNOUT {forward.n_out()}\n"
             f"#define MTL_NFO {sum(nnz)}\n"
-            f"#define MTL_FWD_NNZ {', '.join(map(str, nnz))}\n")
+            f"#define MTL_FWD_NNZ {', '.join(map(str, nnz))}\n"
+            f"static const long long mtl_not_lin[] = {{{not_lin}}};\n")
     tail = (f"CASADI_SYMBOL_EXPORT casadi_int {name}_lanes_forward_size(void) "
-            f"{{ return MTL_NFO; }}\n")
+            f"{{ return MTL_NFO; }}\n"
+            # k = -1: the outputs; k = -2, -3, ...: the first, second, ... one's nonzeros
+            f"CASADI_SYMBOL_EXPORT casadi_int {name}_lanes_forward_nnz(casadi_int k) "
+            f"{{ static const casadi_int n[] = {{MTL_FWD_NNZ}}; "
+            f"return k == -1 ? MTL_FNOUT : n[-2 - k]; }}\n")
     return (PRELUDE % {"w": WIDTH} + lane_source(system, "mtl_sys") +
             lane_source(res_fn, "mtl_res") + lane_source(forward, "mtl_fwd") + head +
             LANES_DRIVER + tail)
@@ -246,6 +253,14 @@ def library_parts(system, *, residual=0, jacobian=2, forward=None):
     res_fn = residual_function(system, residual=residual)
     return (res_fn,), driver_source(system, res_fn, residual=residual, jacobian=jacobian,
                                     forward=forward)
+
+
+def want_width(newton, flags) -> int:
+    """Nonzeros a case of :meth:`NativeNewton.forward_batch` for the outputs ``flags``."""
+    if len(flags) != len(newton.lanes_forward_nnz):
+        raise ValueError(f"want must flag each of the {len(newton.lanes_forward_nnz)} "
+                         f"outputs, got {len(flags)}")
+    return sum(n for n, f in zip(newton.lanes_forward_nnz, flags) if f)
 
 
 class NativeNewton:
@@ -301,18 +316,22 @@ class NativeNewton:
         self._chain_batch = chain
         #: Whether the library holds the SIMD-lane Newton and forward map (:mod:`.lanes`);
         #: ``lanes_forward_size``: the forward map's nonzeros a case.
-        self.lanes, self.lanes_forward_size = False, 0
+        self.lanes, self.lanes_forward_size, self.lanes_forward_nnz = False, 0, ()
         if hasattr(lib, f"{name}_lanes_chain"):
             lc = getattr(lib, f"{name}_lanes_chain")
             lc.restype = ctypes.c_int
             lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
             lf = getattr(lib, f"{name}_lanes_forward")
             lf.restype = None
-            lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4
+            lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
             size = getattr(lib, f"{name}_lanes_forward_size")
             size.restype, size.argtypes = ctypes.c_longlong, []
+            nnz = getattr(lib, f"{name}_lanes_forward_nnz")
+            nnz.restype, nnz.argtypes = ctypes.c_longlong, [ctypes.c_longlong]
             self._lanes_chain, self._lanes_forward = lc, lf
             self.lanes, self.lanes_forward_size = True, int(size())
+            #: Nonzeros of each output of the lanes' forward map.
+            self.lanes_forward_nnz = tuple(int(nnz(-2 - k)) for k in range(int(nnz(-1))))
         size = getattr(lib, f"{name}_factor_size")     # absent in an older driver: rebuild
         size.restype, size.argtypes = ctypes.c_longlong, []
         #: Length of a kept-factor buffer of the warm driver (``MTD_WARM``).
@@ -426,33 +445,37 @@ class NativeNewton:
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 
-    def forward_batch(self, Q, P, threads=1, out=None, rows=None):
+    def forward_batch(self, Q, P, threads=1, out=None, rows=None, want=None):
         """The structure's forward map (the one its library was built with, see
         :func:`lanes_source`) at every row of ``Q`` (B, nq) and ``P`` (B, np), in SIMD
-        lanes: (B, :attr:`lanes_forward_size`), per case its outputs' nonzeros one output
-        after another (into ``out`` if given; ``rows``: only those rows).  Only where
-        :attr:`lanes`."""
+        lanes: (B, nonzeros), per case the nonzeros of its outputs one output after
+        another: all of them (:attr:`lanes_forward_size`), or those of the outputs flagged
+        in ``want`` (a sequence of bools, one an output).  ``out``: where to write them;
+        ``rows``: only those rows.  Only where :attr:`lanes`."""
         from .parallel import run_parts, split, thread_count
         if not self.lanes:
             raise ValueError("this library has no lane forward map")
         Q = np.ascontiguousarray(Q, dtype=float)
         P = np.ascontiguousarray(P, dtype=float)
         B = len(Q)
+        flags = None if want is None else np.asarray(want, dtype=np.int64)
+        width = self.lanes_forward_size if want is None else int(want_width(self, flags))
         if out is None:
-            out = np.empty((B, self.lanes_forward_size))
+            out = np.empty((B, width))
         rows = np.arange(B, dtype=np.int64) if rows is None else \
             np.ascontiguousarray(rows, dtype=np.int64)
-        if P.shape != (B, self.np) or Q.ndim != 2 or \
-                out.shape != (B, self.lanes_forward_size) or not out.flags.c_contiguous or \
+        if P.shape != (B, self.np) or Q.ndim != 2 or out.shape != (B, width) or \
+                not out.flags.c_contiguous or \
                 (len(rows) and (rows.min() < 0 or rows.max() >= B)):
             raise ValueError(f"forward_batch needs Q (B, nq), P ({B}, {self.np}), a "
-                             f"C-ordered out ({B}, {self.lanes_forward_size}) and rows in "
-                             f"0...{B - 1}, got {Q.shape}, {P.shape} and {out.shape}")
+                             f"C-ordered out ({B}, {width}) and rows in 0...{B - 1}, got "
+                             f"{Q.shape}, {P.shape} and {out.shape}")
         ranges = split(len(rows), thread_count(threads, len(rows))) if len(rows) else []
+        wp = None if flags is None else flags.ctypes.data
 
         def work(k, a, b):
             self._lanes_forward(b - a, Q.ctypes.data, P.ctypes.data, out.ctypes.data,
-                                rows[a:b].ctypes.data)
+                                rows[a:b].ctypes.data, wp)
         run_parts(work, ranges, step=BATCH_STEP)
         return out
 

@@ -47,6 +47,8 @@ from .lockstep import (BATCH_FLAGS, CHUNK, MAX_LOCKSTEP_ITER, SMALL_CHUNK, Fused
 __all__ = ["ShapeBatch", "solve_shapes"]
 
 CONVERGED, NOT_CONVERGED, UNPHYSICAL = STATUS_CODES
+#: The forward map's outputs a batch reports at once (frames are made on first use).
+LEAN_OUTPUTS = ("pivots", "top", "tip", "dirs", "turn", "twist")
 
 # =========================================================================== load cases
 def _case_arrays(robot, loads_batch, shared):
@@ -290,7 +292,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     general = np.ones(B, bool)
     flat = None                        # the lanes' forward map of every case, if made
     if native is not None and warm:    # the whole Newton in C, along a path of cases
-        fwd = LaneForward.of(native, model.forward)
+        fwd = LaneForward.of(native, model.forward, LEAN_OUTPUTS)
         if fwd is None:
             res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
             _, fwd, _ = evaluators(res_fn)
@@ -419,7 +421,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         """(R (B, n, 3, 3), lower (B, n, 3)) from the full forward map (first use; the
         lanes' outputs already hold it)."""
         if flat is not None:
-            full, fo = fwd, out
+            full = LaneForward.of(native, model.forward, ("rot", "lower"))
+            fo = full(q_final, P, threads=threads)
         else:
             mf = reg.mapped(model.forward, CHUNK)
             full = Mapped(auto.evaluators(mf, mf, compiled, weight=0, flags=BATCH_FLAGS)[1],
@@ -459,7 +462,7 @@ def _lean_forward(forward):
     """The forward map with only the outputs a batch reports at once (no frames, centres of
     mass or tendon lengths): a third less to evaluate and copy per case."""
     import casadi as ca
-    names = ("pivots", "top", "tip", "dirs", "turn", "twist")
+    names = LEAN_OUTPUTS
     q = ca.SX.sym("q", forward.size1_in(0))
     p = ca.SX.sym("p", forward.size1_in(1))
     out = forward(q=q, p=p)

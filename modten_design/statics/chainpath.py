@@ -19,10 +19,13 @@ __all__ = ["LaneForward", "solve_chains"]
 class LaneForward:
     """The forward map in the native library's SIMD lanes, called as a
     :class:`~modten_design.statics.lockstep.Mapped` is: per output a (B, cols, rows) array
-    (per case its columns); :meth:`flat` / :meth:`unflatten` for the lanes' own layout."""
+    (per case its columns), None for the outputs not in ``names`` (default: all);
+    :meth:`flat` / :meth:`unflatten` for the lanes' own layout."""
 
-    def __init__(self, native, fn):
+    def __init__(self, native, fn, names=None):
         self.native, self.fn = native, fn
+        self.want = [names is None or fn.name_out(i) in names for i in range(fn.n_out())]
+        self.width = sum(fn.nnz_out(i) for i in range(fn.n_out()) if self.want[i])
         self.parts = []
         for i in range(fn.n_out()):
             sp = fn.sparsity_out(i)
@@ -32,27 +35,33 @@ class LaneForward:
                                (np.asarray(c), np.asarray(r))))
 
     @classmethod
-    def of(cls, native, fn):
+    def of(cls, native, fn, names=None):
         """The lane forward map of ``native``'s library if it was built with ``fn`` (kept
         on the evaluator), else None."""
-        kept = getattr(native, "_lane_forward", None)
-        if kept is not None and kept.fn is fn:
-            return kept
-        if not native.lanes or sum(fn.nnz_out(i) for i in range(fn.n_out())) != \
-                native.lanes_forward_size:
+        names = None if names is None else tuple(names)
+        kept = getattr(native, "_lane_forwards", {})
+        lf = kept.get((id(fn), names))
+        if lf is not None and lf.fn is fn:
+            return lf
+        if not native.lanes or tuple(fn.nnz_out(i) for i in range(fn.n_out())) != \
+                native.lanes_forward_nnz:
             return None
-        native._lane_forward = lf = cls(native, fn)
+        native._lane_forwards = kept
+        kept[(id(fn), names)] = lf = cls(native, fn, names)
         return lf
 
     def flat(self, q, P, threads=1, out=None, rows=None):
-        """(B, nonzeros) at the rows of ``q``, ``P`` (into ``out`` if given; ``rows``:
-        only those)."""
-        return self.native.forward_batch(q, P, threads, out=out, rows=rows)
+        """(B, nonzeros of the outputs wanted) at the rows of ``q``, ``P`` (into ``out`` if
+        given; ``rows``: only those)."""
+        return self.native.forward_batch(q, P, threads, out=out, rows=rows, want=self.want)
 
     def unflatten(self, flat):
-        """Per output a (B, cols, rows) view of ``flat``."""
+        """Per output a (B, cols, rows) view of ``flat`` (None: not wanted)."""
         B, off, outs = len(flat), 0, []
-        for rows, cols, nnz, where in self.parts:
+        for (rows, cols, nnz, where), on in zip(self.parts, self.want):
+            if not on:
+                outs.append(None)
+                continue
             block = flat[:, off:off + nnz]
             off += nnz
             if where is None:           # column-major nonzeros: the columns in a row
@@ -74,7 +83,7 @@ def solve_chains(native, X, P, tol, max_iter, max_step, threads, forward=None):
     :class:`LaneForward`, evaluated for each chain in its thread as soon as it is solved."""
     B = len(P)
     order = hilbert_order(X)
-    flat = None if forward is None else np.empty((B, native.lanes_forward_size))
+    flat = None if forward is None else np.empty((B, forward.width))
     Z = np.zeros((B, native.nz))
     if forward is None:
         then = None
