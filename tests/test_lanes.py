@@ -191,3 +191,20 @@ def test_a_case_the_lanes_cannot_finish_goes_to_the_scalar_newton(chain_case):
     ref = solve_shapes(robot, T[k + 1:k + 2], compiled=False)
     np.testing.assert_allclose(Z[k + 1, :model.q_size], ref.state[0, :model.q_size],
                                rtol=0, atol=1e-9)
+
+
+def test_an_unphysical_equilibrium_is_reported_as_such_among_good_cases():
+    # a very soft joint under a large tension folds past where the tendon's holes cross:
+    # the lanes may converge to that equilibrium, the batch must not call it converged
+    robot = make_robot(1, k=0.01)
+    T = np.column_stack([np.linspace(0.05, 0.6, 12), np.full(12, 0.02), np.zeros(12),
+                         np.zeros(12)])
+    T[7, 0] = 5.0
+    lanes = solve_shapes(robot, T, compiled=True)
+    vm = solve_shapes(robot, T, compiled=False)
+    assert not lanes.planar
+    np.testing.assert_array_equal(lanes.status, vm.status)
+    assert lanes.status[7] == 2 and "unphysical" in lanes.message(7)
+    assert np.isnan(lanes.tip[7]).all() and not lanes.converged[7]
+    assert lanes.converged.sum() == 11
+    np.testing.assert_allclose(lanes.tip[lanes.converged], vm.tip[vm.converged], atol=1e-10)

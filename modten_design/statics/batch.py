@@ -362,13 +362,13 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     else:       # in this thread: its blocks are short C calls between numpy copies, and
         # threads taking turns at the interpreter lock made it slower, not faster
         out = fwd(q, P)
-    turn = _named_out(fwd, out, "turn", B).transpose(0, 2, 1)     # (B, m, n)
+    turn = _named_out(fwd, out, "turn", B)                        # (B, n, m)
     loaded = T > 0
     if nd:
         taut = np.zeros((B, m), bool)
         taut[:, mask] = A[:, :nd] & (Z[:, nq:nq + nd] > 1e-9)
         loaded = (T > 0) & ~mask[None, :] | taut
-    crossed = ((turn <= 0) & loaded[:, :, None]).any(axis=(1, 2))
+    crossed = ((turn <= 0).any(axis=1) & loaded).any(axis=1)
     status[ok & crossed] = UNPHYSICAL
     shapes_alone = {}
     if fallback:
