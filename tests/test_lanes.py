@@ -84,7 +84,8 @@ def test_every_operation_gives_each_lane_what_casadi_gives(cache, rng):
     trig = [9, 10]                                 # sin, cos: the vector maths library
     exact = [i for i in range(n_out) if i not in trig]
     np.testing.assert_array_equal(got[:, exact], want[:, exact])
-    np.testing.assert_allclose(got[:, trig], want[:, trig], rtol=4e-16, atol=0)
+    # libmvec: within 4 ulp of the correctly rounded value (casadi: within 1)
+    np.testing.assert_allclose(got[:, trig], want[:, trig], rtol=5 * 2.0 ** -52, atol=0)
 
 
 def test_an_operation_without_a_lane_form_is_refused():
