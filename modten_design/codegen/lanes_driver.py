@@ -19,7 +19,6 @@ __all__ = ["LANES_DRIVER"]
 
 LANES_DRIVER = r"""
 /* ---- modten_design native Newton in SIMD lanes (codegen/lanes_driver.py) ---- */
-#include <stdlib.h>
 #define MTL_NN (MTD_NZ * MTD_NZ)
 typedef struct {
   mtlv z[MTD_NZ], zs[MTD_NZ], zt[MTD_NZ], s[MTD_NZ], p[MTD_NP], F[MTD_NZ], Ft[MTD_NZ],
@@ -129,14 +128,13 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
                                    const casadi_real* opt, casadi_real* info,
                                    casadi_int* status, casadi_int* iw, casadi_real* w,
                                    const casadi_int* rows) {
-  mtl_state* S;
+  mtl_state state, *S = &state;              /* on the stack: ~50 KB at 20 unknowns */
   casadi_int first[MTL_W], len[MTL_W], prev[MTL_W], step, longest = 0, i, j, l,
              nres[MTL_W];
   double tol = opt[0], max_step = opt[2], refine = opt[3];
   casadi_int max_iter = (casadi_int) opt[1];
   double gate = MTD_NZ * tol * tol;
   int okk[MTL_W];
-  if (posix_memalign((void**) &S, 64, sizeof(mtl_state))) return 1;
   memset(S, 0, sizeof(mtl_state));
   for (l = 0; l < MTL_W; ++l) {
     first[l] = B * l / MTL_W; len[l] = B * (l + 1) / MTL_W - first[l];
@@ -244,7 +242,6 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
       }
     }
   }
-  free(S);
   return 0;
 }
 /* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out (., nw): per

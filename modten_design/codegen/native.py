@@ -433,8 +433,7 @@ class NativeNewton:
             t = twins[k]
             rows = order[a:b]
             if lanes:                           # its stretches side by side in SIMD lanes
-                if t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data):
-                    raise MemoryError("no memory for the lanes' state")
+                t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data)
             else:
                 factors[k] = 0.0                # a chain starts afresh
                 t._chain_batch(b - a, *base, t._ptr[4], t._ptr[5], factors[k].ctypes.data,
