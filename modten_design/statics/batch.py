@@ -278,7 +278,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     Z = np.zeros((B, nz))
     A = np.zeros((B, nd + nc), bool)
     X = np.concatenate([T, U], axis=1)
-    span = X.max(axis=0) - X.min(axis=0)
+    Xt = np.ascontiguousarray(X.T)      # reductions along rows are the fast ones
+    span = Xt.max(axis=1) - Xt.min(axis=1)
     X = X[:, span > 0] / span[span > 0]
     if not warm:
         waves = [(np.arange(B), np.full(B, -1))]

@@ -35,12 +35,13 @@ def hilbert_order(X, bits=None) -> np.ndarray:
     if bits is None:                    # about one case a cell, twice as fine a side
         bits = int(np.ceil(np.log2(B) / d)) + 1
     bits = max(1, min(int(bits), 63 // d))
-    lo = X.min(axis=0)
-    span = X.max(axis=0) - lo
+    Xt = np.ascontiguousarray(X.T)      # (d, B): reductions along rows are the fast ones
+    lo = Xt.min(axis=1)
+    span = Xt.max(axis=1) - lo
     span[span == 0] = 1.0
     top = (1 << bits) - 1
-    cells = np.minimum((X - lo) / span * (1 << bits), top).astype(np.int64)
-    A = [cells[:, i].copy() for i in range(d)]
+    cells = np.minimum((Xt - lo[:, None]) / span[:, None] * (1 << bits), top).astype(np.int64)
+    A = list(cells)
     # axes to transpose: undo the excess work, level by level from the top (m: all ones
     # where coordinate i has the level's bit)
     for level in range(bits - 1, 0, -1):
@@ -58,9 +59,10 @@ def hilbert_order(X, bits=None) -> np.ndarray:
     t = np.zeros(B, np.int64)
     for level in range(bits - 1, 0, -1):
         t ^= -((A[d - 1] >> level) & 1) & ((1 << level) - 1)
-    # the index: level by level from the top, dimension 0 first
-    key = np.zeros(B, np.int64)
-    for level in range(bits - 1, -1, -1):
-        for i in range(d):
-            key = (key << 1) | (((A[i] ^ t) >> level) & 1)
+    # the index: the bits level by level from the top, dimension 0 first, all at once
+    T = np.stack(A) ^ t                                          # (d, B)
+    levels = np.arange(bits - 1, -1, -1)
+    digits = (T[None, :, :] >> levels[:, None, None]) & 1        # (bits, d, B)
+    weight = np.left_shift(1, np.arange(bits * d - 1, -1, -1, dtype=np.int64))
+    key = weight @ digits.reshape(bits * d, B)
     return np.argsort(key, kind="stable")
