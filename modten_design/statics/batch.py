@@ -369,7 +369,7 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         taut = np.zeros((B, m), bool)
         taut[:, mask] = A[:, :nd] & (Z[:, nq:nq + nd] > 1e-9)
         loaded = (T > 0) & ~mask[None, :] | taut
-    crossed = ((turn <= 0).any(axis=1) & loaded).any(axis=1)
+    crossed = ((turn <= 0) & loaded[:, None, :]).reshape(B, -1).any(axis=1)
     status[ok & crossed] = UNPHYSICAL
     shapes_alone = {}
     if fallback:
