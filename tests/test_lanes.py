@@ -209,3 +209,15 @@ def test_an_unphysical_equilibrium_is_reported_as_such_among_good_cases():
     assert np.isnan(lanes.tip[7]).all() and not lanes.converged[7]
     assert lanes.converged.sum() == 11
     np.testing.assert_allclose(lanes.tip[lanes.converged], vm.tip[vm.converged], atol=1e-10)
+
+
+def test_bad_orders_rows_and_outputs_are_refused(chain_case):
+    robot, model, nn, T, P = chain_case
+    Z0 = np.zeros((len(T), nn.nz))
+    for order in (np.arange(len(T) - 1), np.full(len(T), len(T)), np.full(len(T), -1)):
+        with pytest.raises(ValueError, match="order of 300 row indices"):
+            nn.solve_chain_batch(Z0, P, 1e-10, 25, 0.5, order=order)
+    with pytest.raises(ValueError, match="rows in 0...299"):
+        nn.forward_batch(Z0, P, rows=[0, 300])
+    with pytest.raises(ValueError, match="want must flag each"):
+        nn.forward_batch(Z0, P, want=[True])
