@@ -22,7 +22,7 @@ LANES_DRIVER = r"""
 #define MTL_NN (MTD_NZ * MTD_NZ)
 typedef struct {
   mtlv z[MTD_NZ], zs[MTD_NZ], zt[MTD_NZ], s[MTD_NZ], p[MTD_NP], F[MTD_NZ], Ft[MTD_NZ],
-       G[MTD_NG + 1], Gt[MTD_NG + 1], J[MTD_NJ], A[MTL_NN], dinv[MTD_NZ],
+       G[MTD_NG + 1], Gt[MTD_NG + 1], A[MTL_NN], dinv[MTD_NZ],
        Fk[MTD_NZ], Gk[MTD_NG + 1], pk[MTD_NP];
   double As[MTL_NN], ds[MTD_NZ], Fs[MTD_NZ], Gs[MTD_NG + 1], zsc[MTD_NZ];
 } mtl_state;
@@ -45,15 +45,17 @@ static mtlv mtl_max_abs(const mtlv* a) {
 static mtlv mtl_pick(mtlm m, mtlv a, mtlv b) {       /* m ? a : b, lane by lane */
   return (mtlv) (((mtlm) a & m) | ((mtlm) b & ~m));
 }
-/* the upper triangle of A = (J + J^T)/2 (J column-major dense), its Cholesky factor
+/* A holds the Jacobian J (column-major dense, as evaluated): its upper triangle becomes
+   that of (J + J^T)/2 (in place: the lower one is read first), then its Cholesky factor
    U (A[j*NZ + i], i >= j) with dinv the pivots' reciprocals; returns the lanes whose
-   pivots were all positive and finite */
+   pivots were all positive and finite.  (No separate copy of J: the lanes' state stays
+   within the first-level cache.) */
 static mtlm mtl_factor(mtl_state* S) {
-  mtlv* A = S->A; const mtlv* J = S->J; casadi_int i, j, c;
+  mtlv* A = S->A; casadi_int i, j, c;
   mtlm ok = mtl_all();
   for (j = 0; j < MTD_NZ; ++j)
     for (i = j; i < MTD_NZ; ++i)
-      A[j * MTD_NZ + i] = 0.5 * J[i * MTD_NZ + j] + 0.5 * J[j * MTD_NZ + i];
+      A[j * MTD_NZ + i] = 0.5 * A[i * MTD_NZ + j] + 0.5 * A[j * MTD_NZ + i];
   for (j = 0; j < MTD_NZ; ++j) {
     mtlv* rj = A + j * MTD_NZ;
     mtlv sv = rj[j], d;
@@ -112,7 +114,7 @@ static void mtl_eval_full(mtl_state* S) {
   casadi_int i;
   for (i = 0; i < MTD_NOUT; ++i) res[i] = 0;
   arg[0] = (const double*) S->z; arg[1] = (const double*) S->p;
-  res[MTD_IF] = (double*) S->F; res[MTD_IJ] = (double*) S->J;
+  res[MTD_IF] = (double*) S->F; res[MTD_IJ] = (double*) S->A;   /* J into A */
   MTL_SYS(arg, res);
 }
 static void mtl_eval_res(mtl_state* S) {
