@@ -9,11 +9,16 @@ library has them), the forward map of each chain made in the chain's thread righ
 """
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from .pathorder import hilbert_order
 
 __all__ = ["LaneForward", "solve_chains"]
+
+#: native evaluator -> {(id(forward Function), outputs): LaneForward}, gone with the evaluator
+_KEPT: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 class LaneForward:
@@ -39,14 +44,13 @@ class LaneForward:
         """The lane forward map of ``native``'s library if it was built with ``fn`` (kept
         on the evaluator), else None."""
         names = None if names is None else tuple(names)
-        kept = getattr(native, "_lane_forwards", {})
+        kept = _KEPT.setdefault(native, {})
         lf = kept.get((id(fn), names))
         if lf is not None and lf.fn is fn:
             return lf
         if not native.lanes or tuple(fn.nnz_out(i) for i in range(fn.n_out())) != \
                 native.lanes_forward_nnz:
             return None
-        native._lane_forwards = kept
         kept[(id(fn), names)] = lf = cls(native, fn, names)
         return lf
 
