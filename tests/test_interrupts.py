@@ -92,10 +92,11 @@ ROBOT = textwrap.dedent("""\
     """)
 
 
-def _cli(*args, **kw):
+def _cli(*args, env=None, **kw):
     return subprocess.Popen([sys.executable, "-m", "modten_design.cli", *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "MPLBACKEND": "Agg"}, **kw)
+                            env={**(os.environ if env is None else env), "MPLBACKEND": "Agg"},
+                            **kw)
 
 
 def _interrupt_after(proc, delay, sig):
@@ -159,9 +160,15 @@ def test_an_interrupted_fea_sweep_leaves_nothing(tmp_path, sig, delay):
     assert not [n for n in left if n.endswith(".tmp")], left
 
 
+#: a reader's environment for the closed-pipe commands: without the suite's switch-off of
+#: compiled="auto" (conftest.py), `modten shape` loads the compiled model an earlier process
+#: left in the cache, as a user's shell runs it (0.25 s a call instead of 0.43 s)
+READER_ENV = {k: v for k, v in os.environ.items() if k != "MODTEN_AUTO_COMPILE_AFTER"}
+
+
 def test_a_closed_pipe_is_quiet():
     for _ in range(5):
-        proc = _cli("shape", EXAMPLES / "modten10.toml", "--tension", "T1=1")
+        proc = _cli("shape", EXAMPLES / "modten10.toml", "--tension", "T1=1", env=READER_ENV)
         proc.stdout.readline()
         proc.stdout.close()              # `| head -1`
         err = proc.stderr.read()
@@ -175,7 +182,8 @@ def test_a_closed_pipe_through_a_shell_head():
     cmd = (f"{sys.executable} -m modten_design.cli shape {EXAMPLES / 'modten10.toml'} "
            "--tension T1=1 --json | head -3; exit ${PIPESTATUS[0]}")
     for _ in range(3):
-        proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120)
+        proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120,
+                              env=READER_ENV)
         assert proc.returncode in (0, 141), proc
         assert len(proc.stdout.splitlines()) == 3 and "Traceback" not in proc.stderr
 
