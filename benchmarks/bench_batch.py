@@ -1,7 +1,8 @@
 """A batch of independent load cases beside one solve after another and MuJoCo, in one run.
 
-Run:  python benchmarks/bench_batch.py [--quick] [--cases 1000]
-Prints a table and writes benchmarks/results/batch.json.
+Run:  python benchmarks/bench_batch.py [--quick] [--cases 1000] | --compile
+Prints a table and writes benchmarks/results/batch.json (--compile: only the native
+library's build time with and without the SIMD lanes, batch_compile.json).
 
 1,000 independent 3D cases of the 10-module example robot (T1, T2 uniform in 0...4 N,
 seeded): ``solve_shapes`` on the compiled library (the loop over cases in C: the cases
@@ -76,12 +77,49 @@ def c_share(robot, T, kw):
             acc["ev"][1] / n, acc["lanes"])
 
 
+def compile_times():
+    """Rows: the 10-module example's native library built from nothing (a fresh folder),
+    without and with the SIMD lanes, no twist and twist: wall and the compiler's CPU."""
+    import resource
+    import tempfile
+
+    from modten_design.codegen.auto import NATIVE_FLAGS
+    from modten_design.codegen.compiler import compile_library
+    from modten_design.codegen.native import library_parts
+    from modten_design.physics import build_model
+    rows = []
+    for tag, tw in (("no twist", False), ("twist", True)):
+        model = build_model(H.example(), twist=tw)
+        kkt = model.system((False,) * len(H.example().tendons), False)["KKT"]
+        for what, fwd in (("scalar Newton only", None), ("with the SIMD lanes", model.forward)):
+            with tempfile.TemporaryDirectory() as folder:
+                also, extra = library_parts(kkt, forward=fwd)
+                c0 = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+                t = time.perf_counter()
+                compile_library(kkt, flags=NATIVE_FLAGS, cache_dir=folder, also=also,
+                                extra=extra)
+                rows.append({"kind": f"{tag}, {what}", "s": time.perf_counter() - t,
+                             "cpu_s": resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+                             - c0})
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--cases", type=int, default=1000)
     ap.add_argument("-o", "--output", help="JSON file (default results/batch.json)")
+    ap.add_argument("--compile", action="store_true",
+                    help="only time the native library's build from nothing (with and "
+                         "without the SIMD lanes)")
     args = ap.parse_args(argv)
+    if args.compile:
+        rows = compile_times()
+        H.table("the 10-module example's native library built in a fresh folder",
+                [("kind", "library", ""), ("s", "wall s", ".1f"), ("cpu_s", "gcc CPU s", ".1f")],
+                rows)
+        H.write("batch_compile", {"rows": rows}, args.output)
+        return
     n, repeat = args.cases, 3 if args.quick else 9
     robot = H.example()
     T = H.batch_cases(n)
