@@ -87,7 +87,11 @@ class Assembler:
         self.model = model
         self._fun = _stress_function(model.kind, float(model.c10), float(model.c01),
                                      float(model.bulk_modulus))
-        self._mapped = self._fun.map(self.nel * nq)
+        # on casadi's virtual machine through preallocated numpy buffers (Function.buffer):
+        # the same evaluation without the conversions to and from casadi.DM, which took
+        # a third of a call's time
+        from ..codegen import BufferedFunction
+        self._mapped = BufferedFunction(self._fun.map(self.nel * nq))
 
     # the constraint bookkeeping lives in FaceConstraints
     rmap = property(lambda self: self.faces.rmap)
@@ -114,9 +118,9 @@ class Assembler:
         J = np.linalg.det(F)
         if not np.all(J > 0):
             raise InvertedElement()
-        out = self._mapped(F.reshape(-1, 9).T)
-        P = np.asarray(out[0]).T.reshape(self.nel, self.nq, 3, 3)
-        A = np.asarray(out[1]).T.reshape(self.nel, self.nq, 3, 3, 3, 3) if tangent else None
+        out = self._mapped(F.reshape(-1))       # 9 × (nel·nq), column-major: F by F
+        P = out[0].T.reshape(self.nel, self.nq, 3, 3)
+        A = out[1].T.reshape(self.nel, self.nq, 3, 3, 3, 3) if tangent else None
         return P, A
 
     def energy(self, u) -> float:
@@ -125,7 +129,7 @@ class Assembler:
         F = np.einsum("eac,eqaJ->eqcJ", ue, self.G, optimize=True) + np.eye(3)
         if not np.all(np.linalg.det(F) > 0):
             raise InvertedElement()
-        W = np.asarray(self._mapped(F.reshape(-1, 9).T)[2]).reshape(self.nel, self.nq)
+        W = self._mapped(F.reshape(-1))[2].reshape(self.nel, self.nq)
         return float(np.sum(W * self.w))
 
     def internal_force(self, u) -> np.ndarray:
