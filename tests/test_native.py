@@ -267,6 +267,33 @@ def test_parts_stop_after_an_error_in_one_of_them():
     assert [a for k, a in done if k == 0] == [0, 10]
 
 
+def test_a_queue_of_unequal_items_keeps_both_workers_busy_and_stops_on_an_error():
+    # run_queue: a worker takes the next item when it is free, so one long item does not
+    # hold the short ones back; an error stops the other worker after its current item
+    import threading
+    import time as _time
+
+    from modten_design.codegen.parallel import run_queue
+    took = {0: [], 1: []}
+    lock = threading.Lock()
+
+    def work(k, item):
+        _time.sleep(0.05 if item == 0 else 0.002)
+        with lock:
+            took[k].append(item)
+    run_queue(work, range(12), 2)
+    assert sorted(took[0] + took[1]) == list(range(12))
+    long_one = 0 if 0 in took[0] else 1
+    assert len(took[1 - long_one]) >= 8          # the other did the short ones meanwhile
+
+    def failing(k, item):
+        if item == 3:
+            raise ValueError("item 3 failed")
+        _time.sleep(0.01)
+    with pytest.raises(ValueError, match="item 3"):
+        run_queue(failing, range(200), 2)
+
+
 def test_threaded_batches_work_in_a_forked_child(cache):
     # the shared thread pool is per process: a child forked after the parent used it gets
     # its own (the parent's threads do not exist there; work queued to them would hang)

@@ -56,7 +56,7 @@ MAX_UNKNOWNS = 64
 BATCH_STEP = 512
 #: Cases of one chain of :meth:`NativeNewton.solve_chain_batch`: it starts from straight (in
 #: lanes, each of its stretches: a cold start costs a few full evaluations).
-CHAIN = 512
+CHAIN = 256
 
 
 def chol_solve_sx(A, rhs):
@@ -408,28 +408,28 @@ class NativeNewton:
         in SIMD lanes where the library has them): ``order`` (default: as given) cut into
         chains of :data:`CHAIN` cases, each from the row of ``Z`` of its first case; every
         later case of a chain starts from the end of the one before it moved along that
-        case's tangent, with a factor of its own.  The chains are split over ``threads``
-        (whole chains: the result does not depend on the thread count).  ``then(rows, Z)``:
+        case's tangent, with a factor of its own.  ``threads`` workers take the chains as
+        each becomes free (whole chains: the result does not depend on the thread count).  ``then(rows, Z)``:
         called in the chain's thread after the chain of cases ``rows`` is solved, with the
         result array (work on it while another chain is in C).  Returns as :meth:`solve_batch`, rows in the
         cases' own order; a case that fails keeps its start."""
-        from .parallel import run_parts, split, thread_count
+        from .parallel import run_queue, thread_count
         B = len(Z)
         order = np.arange(B, dtype=np.int64) if order is None else \
             np.ascontiguousarray(order, dtype=np.int64)
         if order.shape != (B,) or (B and (order.min() < 0 or order.max() >= B)):
             raise ValueError(f"solve_chain_batch needs an order of {B} row indices")
-        chains = -(-B // CHAIN)
-        parts = split(chains, min(chains, thread_count(threads, B))) if B else []
-        ranges = [(a * CHAIN, min(B, b * CHAIN)) for a, b in parts]
+        chains = [(a, min(B, a + CHAIN)) for a in range(0, B, CHAIN)]
+        workers = min(len(chains), thread_count(threads, B)) if B else 1
         Z, P, info, status, _, twins = self._batch_buffers("solve_chain_batch", Z, P, 1)
-        twins = self._twins(len(ranges))
+        twins = self._twins(workers)
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
-        factors = np.zeros((max(len(ranges), 1), self.factor_size))
+        factors = np.zeros((workers, self.factor_size))
         lanes = self.lanes
         base = [a.ctypes.data for a in (Z, P, opt, info, status)]
 
-        def work(k, a, b):                      # one chain (pieces of CHAIN cases)
+        def work(k, chain):                     # one chain, by worker k
+            a, b = chain
             t = twins[k]
             rows = order[a:b]
             if lanes:                           # its stretches side by side in SIMD lanes
@@ -440,7 +440,7 @@ class NativeNewton:
                                rows.ctypes.data)
             if then is not None:
                 then(rows, Z)
-        run_parts(work, ranges, step=CHAIN)
+        run_queue(work, chains, workers)        # chains of unequal cost: taken as due
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 

@@ -115,3 +115,33 @@ def run_parts(work, ranges, *, step=None):
     if first_exc is not None:
         raise first_exc
     return out
+
+
+def run_queue(work, items, workers) -> None:
+    """``work(k, item)`` for every item, taken in order by ``workers`` workers as each
+    becomes free (worker 0 in this thread, the others in the shared pool; ``k``: the
+    worker, for its own buffers): parts of unequal cost keep every core busy to the end.
+    An interrupt or an error in one worker stops the others after their current item; it
+    is raised once every worker has stopped."""
+    import threading
+    items = list(items)
+    lock, stop = threading.Lock(), threading.Event()
+    state = {"next": 0}
+
+    def worker(k, a, b):
+        try:
+            while not stop.is_set():
+                with lock:
+                    i = state["next"]
+                    if i >= len(items):
+                        return
+                    state["next"] = i + 1
+                work(k, items[i])
+        except BaseException:
+            stop.set()
+            raise
+
+    n = max(1, min(int(workers), len(items)))
+    if items:
+        run_parts(worker, [(k, k + 1) for k in range(n)])
+
