@@ -414,8 +414,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
         found = np.where(A[:, :nd], np.maximum(Z[:, nq:nq + nd], 0.0), 0.0)
         tensions[:, mask] = found
     bad = ~converged
-    for arr in (dirs, twist_a, tip, tops, pivots, tensions):
-        arr[bad] = np.nan
+    if bad.any():
+        for arr in (dirs, twist_a, tip, tops, pivots, tensions):
+            arr[bad] = np.nan
     q_final = Z[:, :nq].copy()
 
     def frames():
