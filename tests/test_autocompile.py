@@ -67,7 +67,7 @@ def test_auto_compiled_switch_gives_the_same_shapes(fresh_auto, monkeypatch):
         while entry.state == "building" and len(during) < 20000:   # solves meanwhile
             during.append(solve_shape(robot, tensions=_auto_loads(len(during) % 8),
                                       tol=tol))
-            # a solve every 20 ms (a hundred or more while it builds), not back to back:
+            # a solve every 20 ms while it builds (dozens at least), not back to back:
             # a busy loop took a core from the build, and from the other test worker
             time.sleep(0.02)
         assert auto.wait(timeout=120)
