@@ -203,9 +203,12 @@ def lanes_source(system, res_fn, forward, *, residual=0) -> str:
             f"CASADI_SYMBOL_EXPORT casadi_int {name}_lanes_forward_nnz(casadi_int k) "
             f"{{ static const casadi_int n[] = {{MTL_FWD_NNZ}}; "
             f"return k == -1 ? MTL_FNOUT : n[-2 - k]; }}\n")
-    return (PRELUDE % {"w": WIDTH} + lane_source(system, "mtl_sys") +
+    # compilers without GCC's vector extensions and __builtin_convertvector (GCC < 9)
+    # build the library without the lanes: the batch then takes the scalar chains
+    return ("#if defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 9)\n" +
+            PRELUDE % {"w": WIDTH} + lane_source(system, "mtl_sys") +
             lane_source(res_fn, "mtl_res") + lane_source(forward, "mtl_fwd") + head +
-            LANES_DRIVER + tail)
+            LANES_DRIVER + tail + "#endif\n")
 
 
 def driver_source(system, res_fn, *, residual=0, jacobian=2, forward=None) -> str:
