@@ -145,6 +145,10 @@ def test_lane_chains_find_the_scalar_chains_equilibria(chain_case):
         fo = model.forward(out[True][0][k], P[k])
         want = np.concatenate([np.array(fo[i].nonzeros()) for i in range(len(fo))])
         np.testing.assert_allclose(flat[k], want, rtol=1e-14, atol=1e-15)
+    # made at the end of each solve, in the chain: the same numbers
+    fused = np.full_like(flat, np.nan)
+    nn.solve_chain_batch(Z0, P, 1e-10, 25, 0.5, forward=fused)
+    np.testing.assert_array_equal(fused, flat)
     # some outputs only, some rows only: those rows get those outputs' nonzeros
     pick = [i % 3 == 0 for i in range(len(nn.lanes_forward_nnz))]
     rows = np.array([5, 2, 299, 17, 100])

@@ -109,6 +109,9 @@ static int mtl_put_p(mtlv* p, int l, const casadi_real* row, const casadi_real* 
   for (i = 0; i < MTD_NL; ++i) p[mtd_lin[i]][l] = row[mtd_lin[i]];
   return 1;
 }
+static void mtl_forward_rows(const double* q, const double* p, casadi_real* out,
+                             const casadi_int* rowidx, const int* act,
+                             const casadi_int* want);
 static void mtl_eval_full(mtl_state* S) {
   const double* arg[2]; double* res[MTD_NOUT];
   casadi_int i;
@@ -125,11 +128,14 @@ static void mtl_eval_res(mtl_state* S) {
 }
 /* One chain of B cases as MTL_W stretches side by side (Z, P row-major: each stretch
    starts from its first case's row of Z).  opt, info, status, iw, w, rows as
-   MTD_CHAIN_BATCH's. */
+   MTD_CHAIN_BATCH's; out, want: 0, or the forward map of each case at its end, written as
+   mtl_forward_rows does (from the lanes' own q = z and p: no gathering again; needs
+   MTL_FQ == MTD_NZ). */
 CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_real* P,
                                    const casadi_real* opt, casadi_real* info,
                                    casadi_int* status, casadi_int* iw, casadi_real* w,
-                                   const casadi_int* rows) {
+                                   const casadi_int* rows, casadi_real* out,
+                                   const casadi_int* want) {
   mtl_state state, *S = &state;              /* on the stack: ~50 KB at 20 unknowns */
   casadi_int first[MTL_W], len[MTL_W], prev[MTL_W], step, longest = 0, i, j, l,
              nres[MTL_W];
@@ -243,42 +249,61 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
         }
       }
     }
+#if MTL_FQ == MTD_NZ
+    if (out) {
+      int on[MTL_W];
+      for (l = 0; l < MTL_W; ++l) on[l] = act[l] != 0;
+      mtl_forward_rows((const double*) S->z, (const double*) S->p, out, c, on, want);
+    }
+#endif
   }
   return 0;
 }
-/* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out (., nw): per
-   case the nonzeros of the outputs flagged in want (0: all) one output after another (nw
-   of them); rows: the cases' row indices (0: 0 ... B-1). */
-CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
-                                      const casadi_real* P, casadi_real* out,
-                                      const casadi_int* rows, const casadi_int* want) {
+/* The forward map of the lanes' cases (q, p lane-interleaved) into the rows rowidx[l] of
+   out (nw entries a row: the nonzeros of the outputs flagged in want, 0: all, one output
+   after another), for the lanes of act */
+static void mtl_forward_rows(const double* q, const double* p, casadi_real* out,
+                             const casadi_int* rowidx, const int* act,
+                             const casadi_int* want) {
   static const casadi_int nnz[] = {MTL_FWD_NNZ};
-  double q[MTL_FQ * MTL_W], o[MTL_NFO * MTL_W];
-  mtlv p[MTD_NP];
+  double o[MTL_NFO * MTL_W];
   double* res[MTL_FNOUT];
   const double* arg[2];
-  casadi_int b, l, i, k, off, nw = 0, prev[MTL_W];
+  casadi_int l, i, k, off, nw = 0;
   for (k = 0, off = 0; k < MTL_FNOUT; off += nnz[k] * MTL_W, ++k) {
     int on = !want || want[k];
     res[k] = on ? o + off : 0;
     nw += on ? nnz[k] : 0;
   }
-  arg[0] = q; arg[1] = (const double*) p;
+  arg[0] = q; arg[1] = p;
+  MTL_FWD(arg, res);
+  for (l = 0; l < MTL_W; ++l) {
+    casadi_real* row = out + rowidx[l] * nw;
+    if (!act[l]) continue;
+    for (k = 0; k < MTL_FNOUT; ++k) {
+      const double* ok = res[k];
+      if (ok) for (i = 0; i < nnz[k]; ++i) *row++ = ok[i * MTL_W + l];
+    }
+  }
+}
+/* The forward map of B cases: Q (., MTL_FQ), P (., MTD_NP) row-major -> out as
+   mtl_forward_rows writes it; rows: the cases' row indices (0: 0 ... B-1). */
+CASADI_SYMBOL_EXPORT void MTL_FORWARD(casadi_int B, const casadi_real* Q,
+                                      const casadi_real* P, casadi_real* out,
+                                      const casadi_int* rows, const casadi_int* want) {
+  double q[MTL_FQ * MTL_W];
+  mtlv p[MTD_NP];
+  casadi_int b, l, i, prev[MTL_W], cl[MTL_W];
+  int act[MTL_W];
   for (b = 0; b < B; b += MTL_W) {
     for (l = 0; l < MTL_W; ++l) {
-      casadi_int cl = MTD_ROW(b + l < B ? b + l : B - 1);
-      for (i = 0; i < MTL_FQ; ++i) q[i * MTL_W + l] = Q[cl * MTL_FQ + i];
-      mtl_put_p(p, l, P + cl * MTD_NP, b ? P + prev[l] * MTD_NP : 0);
-      prev[l] = cl;
+      cl[l] = MTD_ROW(b + l < B ? b + l : B - 1);
+      act[l] = b + l < B;
+      for (i = 0; i < MTL_FQ; ++i) q[i * MTL_W + l] = Q[cl[l] * MTL_FQ + i];
+      mtl_put_p(p, l, P + cl[l] * MTD_NP, b ? P + prev[l] * MTD_NP : 0);
+      prev[l] = cl[l];
     }
-    MTL_FWD(arg, res);
-    for (l = 0; l < MTL_W && b + l < B; ++l) {
-      casadi_real* row = out + MTD_ROW(b + l) * nw;
-      for (k = 0; k < MTL_FNOUT; ++k) {
-        const double* ok = res[k];
-        if (ok) for (i = 0; i < nnz[k]; ++i) *row++ = ok[i * MTL_W + l];
-      }
-    }
+    mtl_forward_rows(q, (const double*) p, out, cl, act, want);
   }
 }
 """

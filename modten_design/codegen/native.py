@@ -323,7 +323,7 @@ class NativeNewton:
         if hasattr(lib, f"{name}_lanes_chain"):
             lc = getattr(lib, f"{name}_lanes_chain")
             lc.restype = ctypes.c_int
-            lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
+            lc.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 10
             lf = getattr(lib, f"{name}_lanes_forward")
             lf.restype = None
             lf.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
@@ -406,16 +406,18 @@ class NativeNewton:
         return status, info[:, 0].astype(int), info[:, 1], Z
 
     def solve_chain_batch(self, Z, P, tol, max_iter, max_step, threads=1, refine=1e-3,
-                          then=None, order=None):
+                          order=None, forward=None, want=None):
         """The cases (rows of ``P`` (B, np)) as paths of alike cases (``MTD_CHAIN_BATCH``,
         in SIMD lanes where the library has them): ``order`` (default: as given) cut into
         chains of :data:`CHAIN` cases, each from the row of ``Z`` of its first case; every
         later case of a chain starts from the end of the one before it moved along that
         case's tangent, with a factor of its own.  ``threads`` workers take the chains as
-        each becomes free (whole chains: the result does not depend on the thread count).  ``then(rows, Z)``:
-        called in the chain's thread after the chain of cases ``rows`` is solved, with the
-        result array (work on it while another chain is in C).  Returns as :meth:`solve_batch`, rows in the
-        cases' own order; a case that fails keeps its start."""
+        each becomes free (whole chains: the result does not depend on the thread count).
+        ``forward`` (lanes only, where the forward map's q is z): a C-ordered (B, width)
+        array the forward map of each case is written into at the end of its solve, as
+        :meth:`forward_batch` writes it (``want``: its outputs).  Returns as
+        :meth:`solve_batch`, rows in the cases' own order; a case that fails keeps its
+        start."""
         from .parallel import run_queue, thread_count
         B = len(Z)
         order = np.arange(B, dtype=np.int64) if order is None else \
@@ -430,19 +432,26 @@ class NativeNewton:
         factors = np.zeros((workers, self.factor_size))
         lanes = self.lanes
         base = [a.ctypes.data for a in (Z, P, opt, info, status)]
+        flags = None if want is None else np.asarray(want, dtype=np.int64)
+        if forward is not None:
+            width = self.lanes_forward_size if flags is None else want_width(self, flags)
+            if not lanes or forward.shape != (B, width) or not forward.flags.c_contiguous \
+                    or forward.dtype != np.float64:
+                raise ValueError(f"forward must be a C-ordered ({B}, {width}) float array "
+                                 "of a library with lanes")
+        fout = [None if forward is None else forward.ctypes.data,
+                None if flags is None else flags.ctypes.data]
 
         def work(k, chain):                     # one chain, by worker k
             a, b = chain
             t = twins[k]
             rows = order[a:b]
             if lanes:                           # its stretches side by side in SIMD lanes
-                t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data)
+                t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data, *fout)
             else:
                 factors[k] = 0.0                # a chain starts afresh
                 t._chain_batch(b - a, *base, t._ptr[4], t._ptr[5], factors[k].ctypes.data,
                                rows.ctypes.data)
-            if then is not None:
-                then(rows, Z)
         run_queue(work, chains, workers)        # chains of unequal cost: taken as due
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z

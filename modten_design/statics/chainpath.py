@@ -4,7 +4,7 @@
 (:mod:`.pathorder`) and hands them to the native Newton's chains
 (:meth:`~modten_design.codegen.native.NativeNewton.solve_chain_batch`: each case from the
 equilibrium of the one before it moved along that case's tangent; in SIMD lanes where the
-library has them), the forward map of each chain made in the chain's thread right after it
+library has them), the forward map of each case made in C at the end of its solve
 (:class:`LaneForward`).  Part of :func:`~modten_design.statics.batch.solve_shapes`.
 """
 from __future__ import annotations
@@ -84,18 +84,15 @@ def solve_chains(native, X, P, tol, max_iter, max_step, threads, forward=None):
     """The cases (loads ``X`` (B, d) scaled, parameters ``P`` (B, np)) along their Hilbert
     order by ``native``'s chains from straight: (status, iterations, residual, Z, flat
     forward map or None), rows in the cases' own order.  ``forward``: a
-    :class:`LaneForward`, evaluated for each chain in its thread as soon as it is solved."""
+    :class:`LaneForward`, evaluated in C for each case at the end of its solve."""
     B = len(P)
     order = hilbert_order(X)
     flat = None if forward is None else np.empty((B, forward.width))
-    Z = np.zeros((B, native.nz))
-    if forward is None:
-        then = None
-    else:
-        nq = forward.fn.size1_in(0)
-
-        def then(rows, Zc):
-            forward.flat(Zc[:, :nq] if nq != native.nz else Zc, P, out=flat, rows=rows)
-    st, its, res, Zs = native.solve_chain_batch(Z, P, tol, max_iter, max_step, threads,
-                                                then=then, order=order)
-    return st, its, res, Zs, flat
+    fused = forward is not None and forward.fn.size1_in(0) == native.nz
+    st, its, res, Z = native.solve_chain_batch(np.zeros((B, native.nz)), P, tol, max_iter,
+                                               max_step, threads, order=order,
+                                               forward=flat if fused else None,
+                                               want=forward.want if fused else None)
+    if forward is not None and not fused:
+        forward.flat(Z[:, :forward.fn.size1_in(0)], P, threads, out=flat)
+    return st, its, res, Z, flat
