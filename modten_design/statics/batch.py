@@ -214,7 +214,9 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     u = None
     if planar in ("auto", True):
         loaded = (T > 0) | mask[None, :]
-        codes = np.unique(loaded.astype(np.int64) @ (1 << np.arange(m, dtype=np.int64)))
+        codes = loaded.astype(np.int64) @ (1 << np.arange(m, dtype=np.int64))
+        codes = np.flatnonzero(np.bincount(codes, minlength=1 << m)) if m <= 16 else \
+            np.unique(codes)            # the distinct sets of loaded tendons
         kinds = [tuple(bool(c >> j & 1) for j in range(m)) for c in codes]
         axes = [planar_axis(robot, {nm: 1.0 for nm, on in zip(names, kind) if on}, {},
                             res_l.gravity, res_l.tip_force, res_l.forces, res_l.moments,
@@ -234,7 +236,8 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
                       forces=res_l.forces, moments=res_l.moments, planar_axis=u,
                       torsion_stiffness=kt, friction=res_l.friction)
     L = model.layout
-    P = np.repeat(p0[None], B, axis=0)
+    P = np.empty((B, len(p0)))
+    P[:] = p0
     P[:, L["tension"]] = np.where(mask[None, :], 0.0, T)
     P[:, L["pull"]] = U
     sysd = model.system(tuple(bool(b) for b in mask), res_l.contact)
