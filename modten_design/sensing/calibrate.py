@@ -20,8 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
 
 from ..errors import DataError, ParameterError
 from ..units import DEG
@@ -173,6 +171,10 @@ def fit_unit(spec: SensingSpec, field, accel, t=None, *, joint: int = 1,
 
     n_res = 6 * m + NU + m + 1
     n_x = NU + 3 * m + 1
+    # scipy's optimiser only where a fit runs: `modten sense` and the package's sensing
+    # import (0.4 s of scipy.optimize) do not need it until then
+    from scipy.optimize import least_squares
+    from scipy.sparse import lil_matrix
     sp = lil_matrix((n_res, n_x), dtype=int)
     for k in range(m):
         rows = list(range(3 * k, 3 * k + 3)) + list(range(3 * m + 3 * k, 3 * m + 3 * k + 3))
