@@ -218,8 +218,9 @@ def test_an_unphysical_equilibrium_is_reported_as_such_among_good_cases():
 def test_bad_orders_rows_and_outputs_are_refused(chain_case):
     robot, model, nn, T, P = chain_case
     Z0 = np.zeros((len(T), nn.nz))
-    for order in (np.arange(len(T) - 1), np.full(len(T), len(T)), np.full(len(T), -1)):
-        with pytest.raises(ValueError, match="order of 300 row indices"):
+    for order in (np.arange(len(T) - 1), np.full(len(T), len(T)), np.full(len(T), -1),
+                  np.r_[0, np.arange(len(T) - 1)]):
+        with pytest.raises(ValueError, match="order of 300 row indices, each once"):
             nn.solve_chain_batch(Z0, P, 1e-10, 25, 0.5, order=order)
     with pytest.raises(ValueError, match="rows in 0...299"):
         nn.forward_batch(Z0, P, rows=[0, 300])

@@ -126,9 +126,8 @@ static void mtl_eval_res(mtl_state* S) {
   res[0] = (double*) S->Ft; res[1] = (double*) S->Gt;
   MTL_RES(arg, res);
 }
-/* One chain of B cases as MTL_W stretches side by side (Z, P row-major: each stretch
-   starts from its first case's row of Z).  opt, info, status, iw, w, rows as
-   MTD_CHAIN_BATCH's; out, want: 0, or the forward map of each case at its end, written as
+/* One chain of B cases as MTL_W stretches side by side (each stretch starts from its first
+   case's row of Z).  Z, P, opt, info, status, iw, w, rows as MTD_CHAIN_BATCH's; out, want: 0, or the forward map of each case at its end, written as
    mtl_forward_rows does (from the lanes' own q = z and p: no gathering again; needs
    MTL_FQ == MTD_NZ). */
 CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_real* P,
@@ -149,16 +148,17 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
     if (len[l] > longest) longest = len[l];
     okk[l] = 0;
     for (i = 0; i < MTD_NZ; ++i)
-      S->z[i][l] = len[l] ? Z[MTD_ROW(first[l]) * MTD_NZ + i] : 0.0;
+      S->z[i][l] = len[l] ? Z[first[l] * MTD_NZ + i] : 0.0;
   }
   for (step = 0; step < longest; ++step) {
-    casadi_int c[MTL_W], it = 0;
+    casadi_int c[MTL_W], at[MTL_W], it = 0;
     mtlm live, run, conv, fail, act, tangent;
     mtlv phi, nf;
     for (l = 0; l < MTL_W; ++l) {       /* each lane's case (a spent lane repeats its last) */
       casadi_int cl = first[l] + (step < len[l] ? step : len[l] - 1);
       int same;
-      c[l] = MTD_ROW(len[l] ? cl : 0);
+      at[l] = len[l] ? cl : 0;
+      c[l] = MTD_ROW(at[l]);
       act[l] = len[l] > 0 && step < len[l] ? -1 : 0;
       /* okk: the case before converged with G, so its row is pk: the tangent applies where
          this case differs from it in mtd_lin alone */
@@ -215,13 +215,13 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
     }
     fail |= run;                                    /* the iteration limit */
     for (l = 0; l < MTL_W; ++l) {
-      casadi_real* zrow = Z + c[l] * MTD_NZ;
-      casadi_real* inf = info + 5 * c[l];
+      casadi_real* zrow = Z + at[l] * MTD_NZ;
+      casadi_real* inf = info + 5 * at[l];
       if (!act[l]) continue;
       if (conv[l] && !fail[l]) {
         for (i = 0; i < MTD_NZ; ++i) zrow[i] = S->z[i][l];
         inf[0] = nres[l]; inf[1] = nf[l]; inf[2] = 1; inf[3] = nres[l]; inf[4] = 0;
-        status[c[l]] = 0;
+        status[at[l]] = 0;
         okk[l] = nres[l] > 0;                       /* G known at z */
         for (i = 0; i < MTD_NZ; ++i) S->Fk[i][l] = S->F[i][l];
         for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->G[i][l];
@@ -233,7 +233,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
         st = mtd_newton(S->zsc, prow, opt, inf, iw, w, S->As, S->ds, &kept,
                         refine * refine, refine, 1, MTD_NL ? S->Gs : 0, 0, S->Fs, &g_ok, 0);
         inf[2] += 1; inf[3] += nres[l];             /* the lanes' evaluations too */
-        status[c[l]] = st;
+        status[at[l]] = st;
         okk[l] = st == 0 && g_ok && kept;
         for (i = 0; i < MTD_NZ; ++i) {
           double v = st == 0 ? S->zsc[i] : S->zs[i][l];

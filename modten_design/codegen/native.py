@@ -422,16 +422,18 @@ class NativeNewton:
         B = len(Z)
         order = np.arange(B, dtype=np.int64) if order is None else \
             np.ascontiguousarray(order, dtype=np.int64)
-        if order.shape != (B,) or (B and (order.min() < 0 or order.max() >= B)):
-            raise ValueError(f"solve_chain_batch needs an order of {B} row indices")
+        if order.shape != (B,) or (B and (order.min() < 0 or order.max() >= B or
+                                          np.bincount(order, minlength=B).max() != 1)):
+            raise ValueError(f"solve_chain_batch needs an order of {B} row indices, each "
+                             "once")
         chains = [(a, min(B, a + CHAIN)) for a in range(0, B, CHAIN)]
         workers = min(len(chains), thread_count(threads, B)) if B else 1
         Z, P, info, status, _, twins = self._batch_buffers("solve_chain_batch", Z, P, 1)
+        Z = Z[order]                            # in the chains' order while solved
         twins = self._twins(workers)
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((workers, self.factor_size))
         lanes = self.lanes
-        base = [a.ctypes.data for a in (Z, P, opt, info, status)]
         flags = None if want is None else np.asarray(want, dtype=np.int64)
         if forward is not None:
             width = self.lanes_forward_size if flags is None else want_width(self, flags)
@@ -445,14 +447,19 @@ class NativeNewton:
         def work(k, chain):                     # one chain, by worker k
             a, b = chain
             t = twins[k]
+            own = (Z[a:].ctypes.data, P.ctypes.data, opt.ctypes.data, info[a:].ctypes.data,
+                   status[a:].ctypes.data)
             rows = order[a:b]
             if lanes:                           # its stretches side by side in SIMD lanes
-                t._lanes_chain(b - a, *base, t._ptr[4], t._ptr[5], rows.ctypes.data, *fout)
+                t._lanes_chain(b - a, *own, t._ptr[4], t._ptr[5], rows.ctypes.data, *fout)
             else:
                 factors[k] = 0.0                # a chain starts afresh
-                t._chain_batch(b - a, *base, t._ptr[4], t._ptr[5], factors[k].ctypes.data,
+                t._chain_batch(b - a, *own, t._ptr[4], t._ptr[5], factors[k].ctypes.data,
                                rows.ctypes.data)
         run_queue(work, chains, workers)        # chains of unequal cost: taken as due
+        back = np.empty(B, dtype=np.intp)       # the chains' order -> the cases' own
+        back[order] = np.arange(B)
+        info, status, Z = info[back], status[back], Z[back]
         self.last_evaluations = info[:, 2:4].astype(int)
         return status, info[:, 0].astype(int), info[:, 1], Z
 

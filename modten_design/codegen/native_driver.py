@@ -388,8 +388,9 @@ CASADI_SYMBOL_EXPORT void MTD_BATCH(casadi_int B, casadi_real* Z, const casadi_r
    tangent (the Newton step of its factor for the residual predicted under the new loads,
    F + G dp over mtd_lin: no evaluation), then the Newton of MTD_SOLVE from there (a full
    evaluation, then chord steps).  fac: MTD_FAC_SIZE entries (as MTD_WARM's).  A case that
-   fails keeps its start; the next one then starts from there without a tangent.  rows:
-   the cases' row indices into Z, P, info and status, in the chain's order (0: 0 ... B-1). */
+   fails keeps its start; the next one then starts from there without a tangent.  Z, info,
+   status: in the chain's order (row b: its case b); rows: the cases' row indices into P
+   (0: 0 ... B-1).  (Each worker writes rows of its own: no cache line is shared.) */
 #define MTD_ROW(b) (rows ? rows[b] : (b))
 CASADI_SYMBOL_EXPORT void MTD_CHAIN_BATCH(casadi_int B, casadi_real* Z, const casadi_real* P,
                                           const casadi_real* opt, casadi_real* info,
@@ -403,10 +404,9 @@ CASADI_SYMBOL_EXPORT void MTD_CHAIN_BATCH(casadi_int B, casadi_real* Z, const ca
   mtd_work k;
   k.A = A; k.d = d; k.Ki = 0;
   for (b = 0; b < B; ++b) {
-    casadi_int r = MTD_ROW(b);
-    casadi_real* z = Z + r * MTD_NZ;
-    const casadi_real* p = P + r * MTD_NP;
-    if (b > 0) for (i = 0; i < MTD_NZ; ++i) z[i] = Z[MTD_ROW(b - 1) * MTD_NZ + i];
+    casadi_real* z = Z + b * MTD_NZ;
+    const casadi_real* p = P + MTD_ROW(b) * MTD_NP;
+    if (b > 0) for (i = 0; i < MTD_NZ; ++i) z[i] = z[i - MTD_NZ];
     for (i = 0; i < MTD_NZ; ++i) z0[i] = z[i];
     ok = fac[MTD_FAC_OK] != 0 && MTD_NL > 0;     /* z: the last equilibrium, its F, G kept */
     for (i = 0, j = 0; ok && i < MTD_NP; ++i) {
@@ -420,12 +420,12 @@ CASADI_SYMBOL_EXPORT void MTD_CHAIN_BATCH(casadi_int B, casadi_real* Z, const ca
       for (i = 0; i < MTD_NZ; ++i) z[i] += s[i];
     }
     kept = 0;
-    status[r] = mtd_newton(z, p, opt, info + 5 * r, iw, w, A, d, &kept, refine * refine,
+    status[b] = mtd_newton(z, p, opt, info + 5 * b, iw, w, A, d, &kept, refine * refine,
                            refine, 1, MTD_NL ? G : 0, 0, Fl, &g_ok, 0);
-    ok = status[r] == 0 && g_ok && kept;      /* kept: A holds a positive definite factor */
+    ok = status[b] == 0 && g_ok && kept;      /* kept: A holds a positive definite factor */
     fac[MTD_FAC_OK] = ok;
     if (ok) for (i = 0; i < MTD_NP; ++i) pl[i] = p[i];
-    if (status[r]) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
+    if (status[b]) for (i = 0; i < MTD_NZ; ++i) z[i] = z0[i];
   }
 }
 /* B cases, each from its row of Z and the factor the case before it kept (fac as in
