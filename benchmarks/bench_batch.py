@@ -44,37 +44,34 @@ def per_case(fn, n, repeat):
     return 1e6 * statistics.median(wall) / n, 1e6 * statistics.median(cpu) / n
 
 
-def c_share(robot, T, kw):
-    """(C CPU µs a case of the Newton, of the forward map, full evaluations a case,
-    residual evaluations a case, whether in SIMD lanes) of one single-thread
-    ``solve_shapes`` on the cases ``T``: its native chain and forward calls timed (CPU time:
-    on one thread, the C's)."""
+def c_share(robot, T, kw, repeat=5):
+    """(C CPU µs a case: the native chains, with the forward map they make in the same
+    pass; full evaluations a case; residual evaluations a case; whether in SIMD lanes) of
+    single-thread ``solve_shapes`` on the cases ``T``: its chain calls timed (CPU time: on
+    one thread, the C's; the median of ``repeat`` runs)."""
     from modten_design.codegen.native import NativeNewton
-    real_chain, real_fwd = NativeNewton.solve_chain_batch, NativeNewton.forward_batch
-    acc = {"chain": 0.0, "fwd": 0.0, "ev": np.zeros(2), "lanes": False}
+    real = NativeNewton.solve_chain_batch
+    acc = {"s": 0.0, "ev": np.zeros(2), "lanes": False}
 
     def chain(self, *a, **k):
         t = time.process_time()
-        out = real_chain(self, *a, **k)
-        acc["chain"] += time.process_time() - t
-        acc["ev"] += self.last_evaluations.sum(axis=0)
+        out = real(self, *a, **k)
+        acc["s"] += time.process_time() - t
+        acc["ev"] = self.last_evaluations.sum(axis=0)
         acc["lanes"] = self.lanes
         return out
-
-    def fwd(self, *a, **k):
-        t = time.process_time()
-        out = real_fwd(self, *a, **k)
-        acc["fwd"] += time.process_time() - t
-        return out
-    NativeNewton.solve_chain_batch, NativeNewton.forward_batch = chain, fwd
+    NativeNewton.solve_chain_batch = chain
+    runs = []
     try:
-        solve_shapes(robot, T, compiled=True, threads=1, **kw)
+        for _ in range(repeat):
+            acc["s"] = 0.0
+            solve_shapes(robot, T, compiled=True, threads=1, **kw)
+            runs.append(acc["s"])
     finally:
-        NativeNewton.solve_chain_batch, NativeNewton.forward_batch = real_chain, real_fwd
+        NativeNewton.solve_chain_batch = real
     n = len(T)
-    # the forward map runs inside the chain call (in the chain's thread): taken out of it
-    return (1e6 * (acc["chain"] - acc["fwd"]) / n, 1e6 * acc["fwd"] / n, acc["ev"][0] / n,
-            acc["ev"][1] / n, acc["lanes"])
+    return (1e6 * statistics.median(runs) / n, acc["ev"][0] / n, acc["ev"][1] / n,
+            acc["lanes"])
 
 
 def compile_times():
@@ -183,17 +180,17 @@ def main(argv=None):
                 f"{cores} cores; batch tips within {err:.1e} m of single solves)",
                 [("kind", "solver", ""), ("us", "wall us", ".2f"),
                  ("cpu_us", "CPU us", ".2f")], rows)
-        c_us, f_us, n_full, n_res, lanes = c_share(robot, T, kw)
+        c_us, n_full, n_res, lanes = c_share(robot, T, kw)
         sp = H.c_split(model, [H.LOADS.get(nm, 0.0) for nm in names])
-        share = {"c_newton_us_per_case": c_us, "c_forward_us_per_case": f_us,
-                 "lanes": lanes, "full_per_case": n_full, "residual_per_case": n_res,
-                 "python_us_per_case": rows[0]["cpu_us"] - c_us - f_us}
+        share = {"c_us_per_case": c_us, "lanes": lanes, "full_per_case": n_full,
+                 "residual_per_case": n_res,
+                 "python_us_per_case": rows[0]["cpu_us"] - c_us}
         how = "in SIMD lanes, 4 cases at once" if lanes else "one case at a time"
         srows = [{"part": "solve_shapes, 1 thread (above)", "us": rows[0]["cpu_us"]},
-                 {"part": f"  the native Newton's chains in C, {how} ({n_full:.2f} full + "
-                          f"{n_res:.2f} residual evaluations a case)", "us": c_us},
-                 {"part": f"  the forward map in C, {how}", "us": f_us},
-                 {"part": "  Python around them (order, arrays, checks)",
+                 {"part": f"  the native chains in C, {how}: the Newton ({n_full:.2f} full + "
+                          f"{n_res:.2f} residual evaluations a case) and the forward map",
+                  "us": c_us},
+                 {"part": "  Python around them (the order, arrays, checks)",
                   "us": share["python_us_per_case"]}]
         if sp is not None:
             share.update(scalar_full_us=sp["full_us"], scalar_residual_us=sp["residual_us"],

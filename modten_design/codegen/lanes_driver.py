@@ -77,15 +77,17 @@ static mtlm mtl_factor(mtl_state* S) {
 /* s = -(U^T U)^{-1} F in the lanes of m (0 elsewhere), bounded to max_step in max-norm */
 static void mtl_step(mtl_state* S, const mtlv* F, mtlv* s, mtlm m, double max_step) {
   const mtlv* A = S->A; mtlv x[MTD_NZ], big; casadi_int i, k;
-  for (i = 0; i < MTD_NZ; ++i) {                 /* U^T y = -F */
-    mtlv v = -F[i];
-    for (k = 0; k < i; ++k) v -= A[k * MTD_NZ + i] * x[k];
-    x[i] = v * S->dinv[i];
+  /* column by column (each unknown, once found, taken off the rest: independent updates,
+     not one chain of dependent subtractions a row) */
+  for (i = 0; i < MTD_NZ; ++i) x[i] = -F[i];
+  for (k = 0; k < MTD_NZ; ++k) {                 /* U^T y = -F: column k of U^T, row k of U */
+    const mtlv* rk = A + k * MTD_NZ;
+    mtlv y = x[k] *= S->dinv[k];
+    for (i = k + 1; i < MTD_NZ; ++i) x[i] -= rk[i] * y;
   }
-  for (i = MTD_NZ - 1; i >= 0; --i) {            /* U x = y */
-    mtlv v = x[i];
-    for (k = i + 1; k < MTD_NZ; ++k) v -= A[i * MTD_NZ + k] * x[k];
-    x[i] = v * S->dinv[i];
+  for (i = MTD_NZ - 1; i >= 0; --i) {            /* U x = y: column i of U */
+    mtlv v = x[i] *= S->dinv[i];
+    for (k = 0; k < i; ++k) x[k] -= A[k * MTD_NZ + i] * v;
   }
   big = mtl_max_abs(x);
   {
@@ -214,6 +216,13 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
       ++it;
     }
     fail |= run;                                    /* the iteration limit */
+    {                                   /* what the converged lanes keep, all at once */
+      mtlm good = conv & ~fail & act;
+      for (i = 0; i < MTD_NZ; ++i) S->Fk[i] = mtl_pick(good, S->F[i], S->Fk[i]);
+      for (i = 0; i < MTD_NG; ++i) S->Gk[i] = mtl_pick(good, S->G[i], S->Gk[i]);
+      for (i = 0; i < MTD_NL; ++i)
+        S->pk[mtd_lin[i]] = mtl_pick(good, S->p[mtd_lin[i]], S->pk[mtd_lin[i]]);
+    }
     for (l = 0; l < MTL_W; ++l) {
       casadi_real* zrow = Z + at[l] * MTD_NZ;
       casadi_real* inf = info + 5 * at[l];
@@ -222,10 +231,7 @@ CASADI_SYMBOL_EXPORT int MTL_CHAIN(casadi_int B, casadi_real* Z, const casadi_re
         for (i = 0; i < MTD_NZ; ++i) zrow[i] = S->z[i][l];
         inf[0] = nres[l]; inf[1] = nf[l]; inf[2] = 1; inf[3] = nres[l]; inf[4] = 0;
         status[at[l]] = 0;
-        okk[l] = nres[l] > 0;                       /* G known at z */
-        for (i = 0; i < MTD_NZ; ++i) S->Fk[i][l] = S->F[i][l];
-        for (i = 0; i < MTD_NG; ++i) S->Gk[i][l] = S->G[i][l];
-        for (i = 0; i < MTD_NL; ++i) S->pk[mtd_lin[i]][l] = S->p[mtd_lin[i]][l];
+        okk[l] = nres[l] > 0;                       /* G known at z (kept above) */
       } else {                                      /* this case by the scalar Newton */
         int kept = 0, g_ok = 0, st;
         const casadi_real* prow = P + c[l] * MTD_NP;
