@@ -12,7 +12,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "modten_design"
 

@@ -8,8 +8,9 @@ Hessian of an energy, batched LU otherwise), each case with its own backtracking
 and active set.  Where the structure's native Newton is compiled (force control, no
 contact), the whole Newton runs in C along a path through the cases (their order on a
 Hilbert curve in load space, :mod:`.pathorder`, cut into chains of
-:data:`~modten_design.codegen.native.CHAIN` cases split over the threads): each case starts
-from the equilibrium of the case before it moved along that case's tangent.  Otherwise cases
+:data:`~modten_design.codegen.native.CHAIN` cases that the threads take as each becomes
+free; four stretches of a chain at once in SIMD lanes where the library has them): each
+case starts from the equilibrium of the case before it moved along that case's tangent.  Otherwise cases
 start from the solved case nearest in load space (seeds first, then waves of cases whose
 nearest solved neighbour is ever closer): a path of cases warm-starts along itself, a grid
 from its coarser levels.
