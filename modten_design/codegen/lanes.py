@@ -70,25 +70,19 @@ __attribute__((constructor)) static void mtl_vload(void) {
 #endif
 MTL_VECTOR_OR_LANEWISE(mtl_sin, mtl_vsin, mtl_sin_l)
 MTL_VECTOR_OR_LANEWISE(mtl_cos, mtl_vcos, mtl_cos_l)
-MTL_LANEWISE1(mtl_tan, tan(x))
-MTL_LANEWISE1(mtl_exp, exp(x))
-MTL_LANEWISE1(mtl_log, log(x))
-MTL_LANEWISE1(mtl_fabs, fabs(x))
-MTL_LANEWISE1(mtl_asin, asin(x))
-MTL_LANEWISE1(mtl_acos, acos(x))
-MTL_LANEWISE1(mtl_atan, atan(x))
-MTL_LANEWISE1(mtl_sinh, sinh(x))
-MTL_LANEWISE1(mtl_cosh, cosh(x))
-MTL_LANEWISE1(mtl_tanh, tanh(x))
-MTL_LANEWISE1(mtl_floor, floor(x))
-MTL_LANEWISE1(mtl_ceil, ceil(x))
-MTL_LANEWISE1(mtl_sign, x < 0 ? -1. : x > 0 ? 1. : x)
-MTL_LANEWISE2(mtl_atan2, atan2(x, y))
-MTL_LANEWISE2(mtl_pow, pow(x, y))
-MTL_LANEWISE2(mtl_fmin, fmin(x, y))
-MTL_LANEWISE2(mtl_fmax, fmax(x, y))
-MTL_LANEWISE2(mtl_copysign, copysign(x, y))
 """
+
+#: casadi operations evaluated lane by lane with the C library's function of one or two
+#: arguments (each declared once in :data:`PRELUDE` as ``mtl_<function>``)
+_LANEWISE1 = {"TAN": "tan", "EXP": "exp", "LOG": "log", "FABS": "fabs", "ASIN": "asin",
+              "ACOS": "acos", "ATAN": "atan", "SINH": "sinh", "COSH": "cosh", "TANH": "tanh",
+              "FLOOR": "floor", "CEIL": "ceil"}
+_LANEWISE2 = {"ATAN2": "atan2", "POW": "pow", "CONSTPOW": "pow", "FMIN": "fmin",
+              "FMAX": "fmax", "COPYSIGN": "copysign"}
+PRELUDE += "".join(f"MTL_LANEWISE1(mtl_{f}, {f}(x))\n" for f in _LANEWISE1.values())
+PRELUDE += "MTL_LANEWISE1(mtl_sign, x < 0 ? -1. : x > 0 ? 1. : x)\n"
+PRELUDE += "".join(f"MTL_LANEWISE2(mtl_{f}, {f}(x, y))\n"
+                   for f in dict.fromkeys(_LANEWISE2.values()))
 
 
 def _templates():
@@ -97,20 +91,15 @@ def _templates():
     t = {"ASSIGN": "{a}", "ADD": "{a} + {b}", "SUB": "{a} - {b}", "MUL": "{a} * {b}",
          "DIV": "{a} / {b}", "NEG": "-{a}", "SQ": "{a} * {a}", "TWICE": "{a} + {a}",
          "INV": "1.0 / {a}", "SQRT": "mtl_sqrt({a})", "SIN": "mtl_sin({a})",
-         "COS": "mtl_cos({a})", "TAN": "mtl_tan({a})", "EXP": "mtl_exp({a})",
-         "LOG": "mtl_log({a})", "FABS": "mtl_fabs({a})", "ASIN": "mtl_asin({a})",
-         "ACOS": "mtl_acos({a})", "ATAN": "mtl_atan({a})",
-         "SINH": "mtl_sinh({a})", "COSH": "mtl_cosh({a})", "TANH": "mtl_tanh({a})", "FLOOR": "mtl_floor({a})",
-         "CEIL": "mtl_ceil({a})", "SIGN": "mtl_sign({a})", "ATAN2": "mtl_atan2({a}, {b})",
-         "POW": "mtl_pow({a}, {b})", "CONSTPOW": "mtl_pow({a}, {b})",
-         "FMIN": "mtl_fmin({a}, {b})", "FMAX": "mtl_fmax({a}, {b})",
-         "COPYSIGN": "mtl_copysign({a}, {b})",
+         "COS": "mtl_cos({a})", "SIGN": "mtl_sign({a})",
          "LT": "mtl_bool({a} < {b})", "LE": "mtl_bool({a} <= {b})",
          "EQ": "mtl_bool({a} == {b})", "NE": "mtl_bool({a} != {b})",
          "NOT": "mtl_bool({a} == 0.0)",
          "AND": "mtl_bool(({a} != 0.0) & ({b} != 0.0))",
          "OR": "mtl_bool(({a} != 0.0) | ({b} != 0.0))",
          "IF_ELSE_ZERO": "mtl_keep({b}, {a} != 0.0)"}
+    t.update({op: f"mtl_{f}({{a}})" for op, f in _LANEWISE1.items()})
+    t.update({op: f"mtl_{f}({{a}}, {{b}})" for op, f in _LANEWISE2.items()})
     return {getattr(ca, "OP_" + k): v for k, v in t.items() if hasattr(ca, "OP_" + k)}
 
 
