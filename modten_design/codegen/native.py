@@ -258,14 +258,6 @@ def library_parts(system, *, residual=0, jacobian=2, forward=None):
                                     forward=forward)
 
 
-def want_width(newton, flags) -> int:
-    """Nonzeros a case of :meth:`NativeNewton.forward_batch` for the outputs ``flags``."""
-    if len(flags) != len(newton.lanes_forward_nnz):
-        raise ValueError(f"want must flag each of the {len(newton.lanes_forward_nnz)} "
-                         f"outputs, got {len(flags)}")
-    return sum(n for n, f in zip(newton.lanes_forward_nnz, flags) if f)
-
-
 class NativeNewton:
     """The compiled Newton of a system Function (:func:`native_applies`), called through
     ctypes (the library is :func:`library_parts`' or one built elsewhere, ``library=``).
@@ -428,15 +420,14 @@ class NativeNewton:
                              "once")
         chains = [(a, min(B, a + CHAIN)) for a in range(0, B, CHAIN)]
         workers = min(len(chains), thread_count(threads, B)) if B else 1
-        Z, P, info, status, _, twins = self._batch_buffers("solve_chain_batch", Z, P, 1)
+        Z, P, info, status, _, _ = self._batch_buffers("solve_chain_batch", Z, P, 1)
         Z = Z[order]                            # in the chains' order while solved
         twins = self._twins(workers)
         opt = np.array([tol, max_iter, max_step, refine, 1.0], dtype=float)
         factors = np.zeros((workers, self.factor_size))
         lanes = self.lanes
-        flags = None if want is None else np.asarray(want, dtype=np.int64)
+        flags, width = self._forward_layout(want)
         if forward is not None:
-            width = self.lanes_forward_size if flags is None else want_width(self, flags)
             if not lanes or forward.shape != (B, width) or not forward.flags.c_contiguous \
                     or forward.dtype != np.float64:
                 raise ValueError(f"forward must be a C-ordered ({B}, {width}) float array "
@@ -476,8 +467,7 @@ class NativeNewton:
         Q = np.ascontiguousarray(Q, dtype=float)
         P = np.ascontiguousarray(P, dtype=float)
         B = len(Q)
-        flags = None if want is None else np.asarray(want, dtype=np.int64)
-        width = self.lanes_forward_size if want is None else int(want_width(self, flags))
+        flags, width = self._forward_layout(want)
         if out is None:
             out = np.empty((B, width))
         rows = np.arange(B, dtype=np.int64) if rows is None else \
@@ -496,6 +486,17 @@ class NativeNewton:
                                 rows[a:b].ctypes.data, wp)
         run_parts(work, ranges, step=BATCH_STEP)
         return out
+
+    def _forward_layout(self, want):
+        """(output flags as a C array or None, nonzeros a case) of the lanes' forward map
+        for ``want`` (None: every output)."""
+        if want is None:
+            return None, self.lanes_forward_size
+        flags = np.asarray(want, dtype=np.int64)
+        if len(flags) != len(self.lanes_forward_nnz):
+            raise ValueError(f"want must flag each of the {len(self.lanes_forward_nnz)} "
+                             f"outputs, got {len(flags)}")
+        return flags, sum(n for n, f in zip(self.lanes_forward_nnz, flags) if f)
 
     def warm(self, *, tol=1e-10, max_iter=60, max_step=0.5, refine=1e-3,
              block=1, bound=math.inf) -> "WarmNewton":
