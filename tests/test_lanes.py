@@ -226,3 +226,12 @@ def test_bad_orders_rows_and_outputs_are_refused(chain_case):
         nn.forward_batch(Z0, P, rows=[0, 300])
     with pytest.raises(ValueError, match="want must flag each"):
         nn.forward_batch(Z0, P, want=[True])
+
+
+def test_cold_native_cases_from_straight_find_the_chains_equilibria(chain_case):
+    # warm=False: every case from straight in the scalar native Newton, no path
+    robot, model, nn, T, P = chain_case
+    cold = solve_shapes(robot, T[:40], compiled=True, warm=False)
+    warm = solve_shapes(robot, T[:40], compiled=True)
+    assert cold.success and warm.success and cold.compiled
+    np.testing.assert_allclose(cold.tip, warm.tip, rtol=0, atol=1e-10)

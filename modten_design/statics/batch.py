@@ -42,7 +42,7 @@ from .chainpath import LaneForward, solve_chains
 from .loads import Loads
 from .shapebatch import STATUS_CODES, ShapeBatch
 from .lockstep import (BATCH_FLAGS, CHUNK, MAX_LOCKSTEP_ITER, SMALL_CHUNK, FusedNewton,
-                       Lockstep, Mapped, affine_starts, fused_step, residual_only,
+                       Lockstep, Mapped, fused_step, residual_only,
                        seed_waves, solve_lockstep)
 
 __all__ = ["ShapeBatch", "solve_shapes"]
@@ -285,38 +285,31 @@ def solve_shapes(robot, loads_batch, *, gravity=True, tip_force=None, forces=(),
     Xt = np.ascontiguousarray(X.T)      # reductions along rows are the fast ones
     span = Xt.max(axis=1) - Xt.min(axis=1)
     X = X[:, span > 0] / span[span > 0]
-    if not warm:
-        waves = [(np.arange(B), np.full(B, -1))]
-    elif native is not None:            # a path through the cases instead
-        waves = []
-    else:
-        waves = seed_waves(X)
+    if native is None:
+        waves = seed_waves(X) if warm else [(np.arange(B), np.full(B, -1))]
     ok = np.zeros(B, bool)
     its = np.zeros(B, int)
     res = np.full(B, np.inf)
     general = np.ones(B, bool)
     flat = None                        # the lanes' forward map of every case, if made
-    if native is not None and warm:    # the whole Newton in C, along a path of cases
-        fwd = LaneForward.of(native, model.forward, LEAN_OUTPUTS)
+    if native is not None:             # the whole Newton in C
+        fwd = LaneForward.of(native, model.forward, LEAN_OUTPUTS) if warm else None
+        is_compiled = True
         if fwd is None:
             res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
-            _, fwd, _ = evaluators(res_fn)
-        is_compiled = True
-        st, its, res, Z, flat = solve_chains(native, X, P, tol, lock_iter, max_step,
-                                             threads, fwd if isinstance(fwd, LaneForward)
-                                             else None)
+            _, fwd, compiled_forward = evaluators(res_fn)
+            if not warm:               # (the chains' results count as compiled throughout)
+                is_compiled = compiled_forward
+        if warm:                       # along a path of cases
+            st, its, res, Z, flat = solve_chains(
+                native, X, P, tol, lock_iter, max_step, threads,
+                fwd if isinstance(fwd, LaneForward) else None)
+        else:                          # every case from straight
+            st, its, res, Zn = native.solve_batch(np.zeros((B, nz)), P, tol, lock_iter,
+                                                  max_step, threads)
+            Z = np.where((st == 0)[:, None], Zn, 0.0)   # a failed case: from straight again
         ok = st == 0
         general = ~ok
-    elif native is not None:           # the whole Newton in C, case after case
-        res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
-        _, fwd, is_compiled = evaluators(res_fn)
-        for idx, nbrs in waves:
-            Zs = affine_starts(X, Z, ok, idx, nbrs.reshape(len(idx), -1))
-            st, i_, r_, Zn = native.solve_batch(Zs, P[idx], tol, lock_iter, max_step,
-                                                threads)
-            good = st == 0
-            Z[idx] = np.where(good[:, None], Zn, Zs)    # a failed case restarts from Zs
-            ok[idx], its[idx], res[idx], general[idx] = good, i_, r_, ~good
     elif step_fn is not None:          # fused path: tangent predictor from the neighbour
         step, fwd, is_compiled = evaluators(step_fn, SMALL_CHUNK)
         res_fn = reg.derived(kkt_fn, "residual", lambda: residual_only(kkt_fn))
